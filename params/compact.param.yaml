@@ -23,16 +23,16 @@
       prediction_weight: 1.0
       max_actors_per_sample: 128
     train:
-      steps: 2000
+      steps: 3000
       batch_size: 2
       learning_rate: 0.001
       warmup_steps: 100
       final_lr_fraction: 0.05
       grad_clip_norm: 10.0
       seed: 0
-      train_scenes: 32
+      train_scenes: 64
       val_scenes: 2
       frames_per_scene: 4
       scene_warmup_s: 20.0
-      ground_truth_actor_steps: 500
+      ground_truth_actor_steps: 750
       checkpoint_every: 200

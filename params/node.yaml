@@ -5,8 +5,8 @@
 /**:
   ros__parameters:
     node:
-      # Model weights; without the file the node runs the front end only (no ~/output/*).
-      weights: weights/compact.bpk
+      # Model weights (`config.json` beside them); without the file the node runs the front end only (no ~/output/*).
+      weights: weights/compact/model.bpk
       # `bev` and `sweeps` sections matching the weights.
       perception_params: params/compact.param.yaml
       # Camera names: each subscribes ~/input/camera/<name>/image (or image/compressed)

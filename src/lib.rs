@@ -5,7 +5,7 @@
 //! bag ([`bag`]) or DDS message ([`ros`]) → decoded sensor data ([`pointcloud`], [`camera`],
 //! [`tf`], [`map`]) → sweep buffer ([`sweeps`]) → BEV tensor ([`bev`]). [`frontend`] holds that
 //! path as one object that the node and the bag replay ([`replay`]) both drive. [`model`] is the
-//! detector and the Interaction Transformer; [`sim`] generates labelled traffic to train them.
+//! detector and the Interaction Transformer, [`inference`] loads trained weights for the node; [`sim`] generates labelled traffic to train them.
 
 pub mod bag;
 pub mod bev;
@@ -13,6 +13,7 @@ pub mod boxes;
 pub mod camera;
 pub mod config;
 pub mod frontend;
+pub mod inference;
 pub mod map;
 pub mod metrics;
 pub mod model;

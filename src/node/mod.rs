@@ -39,6 +39,7 @@ use tracing::{info, warn};
 use crate::bev::voxelizer::InvalidConfig;
 use crate::config::ConfigError;
 use crate::frontend::Frontend;
+use crate::inference::{default_device, ModelError, TrainedModel};
 use crate::shutdown::ShutdownSignal;
 
 pub use dds::{context_from_env, create_topic, message_type_name, DdsError};
@@ -68,6 +69,8 @@ pub enum NodeError {
     FrontEnd(#[from] InvalidConfig),
     #[error(transparent)]
     Dds(#[from] DdsError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
     #[error("cannot {what}: {source}")]
     Io {
         what: &'static str,
@@ -75,26 +78,31 @@ pub enum NodeError {
     },
 }
 
-/// Runs the node until SIGINT or SIGTERM, without a model: the front end runs and the debug
-/// topics and `/diagnostics` are published, `~/output/*` are not. Use [`run_node_with`] to
-/// plug a model in.
+/// Runs the node until SIGINT or SIGTERM with the weights `node.weights` names; without the
+/// file the front end runs alone (debug topics and `/diagnostics`, no `~/output/*`). Use
+/// [`run_node_with`] to plug in another model.
 pub fn run_node(args: NodeArgs) -> Result<(), NodeError> {
     let shutdown = ShutdownSignal::install().map_err(|source| NodeError::Io {
         what: "install the signal handlers",
         source,
     })?;
     let settings = NodeSettings::load(&args)?;
-    match settings.existing_weights() {
-        Some(path) => warn!(
-            "weights {} exist but no model is built into this node: front end only",
-            path.display()
-        ),
-        None => warn!(
-            "no weights at {}: front end only, no ~/output/*",
-            settings.node.weights.display()
-        ),
-    }
-    run_node_with(&args, settings, None, || shutdown.is_requested()).map(|_| ())
+    let predictor: Option<Box<dyn ActorPredictor>> = match settings.existing_weights() {
+        Some(path) => {
+            let model = TrainedModel::load(path, &default_device())?;
+            model.check_perception(&settings.perception)?;
+            info!(weights = %path.display(), "model loaded");
+            Some(Box::new(model))
+        }
+        None => {
+            warn!(
+                "no weights at {}: front end only, no ~/output/*",
+                settings.node.weights.display()
+            );
+            None
+        }
+    };
+    run_node_with(&args, settings, predictor, || shutdown.is_requested()).map(|_| ())
 }
 
 /// Runs the node with `predictor` (if any) until `stop` returns true; returns the final

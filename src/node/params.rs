@@ -46,7 +46,7 @@ pub struct NodeConfig {
 impl Default for NodeConfig {
     fn default() -> Self {
         Self {
-            weights: "weights/compact.bpk".into(),
+            weights: "weights/compact/model.bpk".into(),
             perception_params: "params/compact.param.yaml".into(),
             cameras: vec![],
             camera_transport: CameraTransport::Raw,
@@ -171,7 +171,10 @@ mod tests {
         ])
         .unwrap();
         assert_eq!(settings.node.cameras, vec!["front", "rear"]);
-        assert_eq!(settings.node.weights, PathBuf::from("weights/compact.bpk"));
+        assert_eq!(
+            settings.node.weights,
+            PathBuf::from("weights/compact/model.bpk")
+        );
         assert_eq!(settings.perception.bev.max_sweeps, 3);
         assert_eq!(
             settings.node.diagnostics_period_s,

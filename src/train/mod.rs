@@ -240,7 +240,13 @@ pub fn run(
         if (step + 1).is_multiple_of(batches_per_epoch) && !val_set.is_empty() {
             let report =
                 validation::validate(&model.valid(), &val_set, settings.batch_size, device)?;
-            bar.println(format!("step {}: {report}", step + 1));
+            let line = format!("step {}: {report}", step + 1);
+            // A hidden bar (no terminal) drops `println`; the report still belongs in the log.
+            if bar.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                bar.println(line);
+            }
             summary.validations.push(report);
         }
         if (step + 1).is_multiple_of(settings.checkpoint_every) || step + 1 == end_step {
