@@ -386,3 +386,25 @@ fn shipped_parameter_files_give_train_configs_and_unknown_keys_are_named() {
     let err = TrainConfig::from_params(&params).unwrap_err().to_string();
     assert!(err.contains("train.batch_size"), "{err}");
 }
+
+#[test]
+fn detections_and_missed_labels_stay_within_the_actor_limit() {
+    // An untrained head scores every cell near 0.5, so decoding finds hundreds of boxes; with
+    // the labels no box found added, a sample would exceed the limit unless the weakest
+    // detections give way.
+    let examples = examples();
+    let device = Device::flex().autodiff();
+    device.seed(3);
+    let limit = 4;
+    let config = tiny_model(perception().bev).with_max_actors_per_sample(limit);
+    let model = config.init(&device).unwrap();
+    let refs: Vec<&Example> = examples.iter().collect();
+    let mut batch = stack(&refs, model.input_shape(), &device).unwrap();
+    // More labels than the limit in the first sample: the labels themselves are capped too.
+    let extra = batch.labels[0].clone();
+    batch.labels[0].extend(extra.iter().cloned().cycle().take(limit + 1));
+    let loss = model
+        .forward_train(batch.bev, &batch.labels, ActorSource::Detections)
+        .expect("within the limit");
+    assert!(loss.total.into_scalar::<f32>().is_finite());
+}

@@ -257,17 +257,9 @@ impl InteractionTransformerNet {
         let boxes = match source {
             ActorSource::GroundTruth => label_detections(labels, |_, _| true),
             ActorSource::Detections => {
-                let mut found =
+                let found =
                     decode_detections(head.detach(), &grid, stride, &self.config.detector.decode)?;
-                found = self.keep_best(found);
-                let min_iou = self.config.missed_label_iou;
-                let missed = label_detections(labels, |b, label| {
-                    !found
-                        .iter()
-                        .any(|d| d.batch == b && d.bbox.iou(&label.bbox) > min_iou)
-                });
-                found.extend(missed);
-                found
+                self.with_missed_labels(found, labels)
             }
         };
         let actors = ActorBatch::from_detections(&boxes, batch, self.limits(), &device)?;
@@ -287,6 +279,42 @@ impl InteractionTransformerNet {
             detection,
             prediction,
         })
+    }
+
+    /// The detections of each sample, best first, plus the labels none of them found (IoU ≤
+    /// `missed_label_iou`), within `max_actors_per_sample`: the missed labels take precedence
+    /// (they are the supervision), so the weakest detections give way — and a label only a
+    /// dropped detection had found counts as missed in turn.
+    fn with_missed_labels(
+        &self,
+        found: Vec<Detection>,
+        labels: &[Vec<ActorLabel>],
+    ) -> Vec<Detection> {
+        let max = self.config.max_actors_per_sample;
+        let min_iou = self.config.missed_label_iou;
+        let mut actors = Vec::new();
+        for sample in 0..labels.len() {
+            let mut kept: Vec<Detection> = found
+                .iter()
+                .filter(|d| d.batch == sample)
+                .copied()
+                .collect();
+            kept.truncate(max);
+            loop {
+                let missed = label_detections(labels, |b, label| {
+                    b == sample && !kept.iter().any(|d| d.bbox.iou(&label.bbox) > min_iou)
+                });
+                if kept.len() + missed.len() <= max || kept.is_empty() {
+                    let room = max - kept.len();
+                    kept.extend(missed.into_iter().take(room));
+                    break;
+                }
+                let fits = max.saturating_sub(missed.len());
+                kept.truncate(fits.min(kept.len() - 1));
+            }
+            actors.extend(kept);
+        }
+        actors
     }
 
     /// At most `max_actors_per_sample` detections per sample, best first (decoding sorts them
