@@ -23,7 +23,7 @@
       prediction_weight: 1.0
       max_actors_per_sample: 128
     train:
-      steps: 3000
+      steps: 2000
       batch_size: 2
       learning_rate: 0.001
       warmup_steps: 100
@@ -34,5 +34,5 @@
       val_scenes: 2
       frames_per_scene: 4
       scene_warmup_s: 20.0
-      ground_truth_actor_steps: 750
+      ground_truth_actor_steps: 500
       checkpoint_every: 200

@@ -57,7 +57,10 @@ pub enum DetectorConfigError {
 impl DetectorConfig {
     /// Sized for a whole frame within ~100 ms on two CPU cores: about 1.6 GFLOP for a
     /// `[input_channels, 256, 256]` input (see [`DetectorConfig::flops`]); LiDAR + map only.
-    /// Output stride 4.
+    /// Output stride 4. Positives within 2 m of a label's centre: with 0.4 m voxels the output
+    /// cells are 1.6 m, so the paper's radius would leave a vehicle one positive cell (none for
+    /// ~5 % of centres) where the paper's 0.64 m cells give it about eight; 2 m gives about
+    /// five.
     pub fn compact(input_channels: usize) -> Self {
         Self::new(
             BevBackboneConfig::new(
@@ -71,6 +74,7 @@ impl DetectorConfig {
             ),
             64,
         )
+        .with_targets(TargetConfig::new().with_positive_radius_m(2.0))
     }
 
     /// Full widths for the paper's 0.156 m, 640 × 640 grid with the camera stream
