@@ -40,7 +40,7 @@ pub enum FrontendError {
 }
 
 /// What happened to the input so far.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct FrontendCounters {
     pub sweeps_received: u64,
     pub frames_built: u64,
@@ -53,6 +53,39 @@ pub struct FrontendCounters {
     pub tf_errors: u64,
     pub map_errors: u64,
     pub time_jumps_back: u64,
+}
+
+impl std::ops::AddAssign for FrontendCounters {
+    /// Sums the counters of two runs (e.g. of two bags).
+    fn add_assign(&mut self, other: Self) {
+        self.sweeps_received += other.sweeps_received;
+        self.frames_built += other.frames_built;
+        self.frames_without_map += other.frames_without_map;
+        self.malformed_messages += other.malformed_messages;
+        self.point_cloud_errors += other.point_cloud_errors;
+        self.sweeps_without_transform += other.sweeps_without_transform;
+        self.tf_errors += other.tf_errors;
+        self.map_errors += other.map_errors;
+        self.time_jumps_back += other.time_jumps_back;
+    }
+}
+
+impl std::fmt::Display for FrontendCounters {
+    /// What was skipped, in one line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "skipped: {} malformed, {} point-cloud errors, {} sweeps without transform; \
+             {} frames without map; {} TF errors, {} map errors, {} time jumps back",
+            self.malformed_messages,
+            self.point_cloud_errors,
+            self.sweeps_without_transform,
+            self.frames_without_map,
+            self.tf_errors,
+            self.map_errors,
+            self.time_jumps_back
+        )
+    }
 }
 
 /// The model input built from the newest sweep.
@@ -101,6 +134,11 @@ impl Frontend {
 
     pub fn counters(&self) -> FrontendCounters {
         self.counters
+    }
+
+    /// The transforms received so far.
+    pub fn tf(&self) -> &TfBuffer {
+        &self.tf
     }
 
     /// Whether a map has been received.

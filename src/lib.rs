@@ -7,11 +7,13 @@
 //! path as one object that the node and the bag replay ([`replay`]) both drive. [`model`] is the
 //! detector and the Interaction Transformer, [`inference`] loads trained weights for the node; [`sim`] generates labelled traffic to train them.
 
+pub mod ablation;
 pub mod bag;
 pub mod bev;
 pub mod boxes;
 pub mod camera;
 pub mod config;
+pub mod evaluation;
 pub mod frontend;
 pub mod inference;
 pub mod map;
@@ -21,6 +23,7 @@ pub mod node;
 pub mod nuscenes;
 pub mod player;
 pub mod pointcloud;
+pub mod render;
 pub mod replay;
 pub mod ros;
 pub mod shutdown;

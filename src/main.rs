@@ -3,20 +3,24 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use burn::tensor::Device;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use interaction_transformer::ablation;
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::bev::render_bev;
 use interaction_transformer::config::PerceptionConfig;
+use interaction_transformer::evaluation::{evaluate_split, SplitEval};
 use interaction_transformer::frontend::Frontend;
+use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::model::bench::{self, BenchConfig};
 use interaction_transformer::node::{run_node, NodeArgs};
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
 use interaction_transformer::player::{play_bag, PlayOptions};
-use interaction_transformer::replay::replay_bag;
+use interaction_transformer::render::{render_scene, RenderConfig, SceneRender};
+use interaction_transformer::replay::harness::{self, HarnessOptions};
+use interaction_transformer::replay::replay_frames;
 use interaction_transformer::shutdown::ShutdownSignal;
-use interaction_transformer::sim::{record_scenario, SimConfig};
+use interaction_transformer::sim::{record_scenario, SimConfig, Split};
 use interaction_transformer::train::{self, RunOptions, TrainConfig};
 use tracing_subscriber::EnvFilter;
 
@@ -87,6 +91,21 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// Train the paper's ablation variants (Tables III, IV) on a trained model's frozen
+    /// detector, each into `OUT/<name>/`; finished variants are skipped, partial ones resumed.
+    Ablate {
+        /// The trained model whose detector every variant shares.
+        #[arg(long, default_value = "weights/compact")]
+        base: PathBuf,
+        #[arg(long, default_value = "ablation")]
+        out: PathBuf,
+        /// Steps per variant (the same for all).
+        #[arg(long, default_value_t = ablation::DEFAULT_STEPS)]
+        steps: usize,
+        /// Train only this variant.
+        #[arg(long)]
+        only: Option<String>,
+    },
     /// Time a whole frame (voxelize → detector → Interaction Transformer) on a simulated scene.
     Bench {
         /// Parameter set: `compact` or `paper` (`params/<config>.param.yaml`).
@@ -99,29 +118,102 @@ enum Command {
         #[arg(long, default_value_t = 32)]
         actors: usize,
     },
+    /// Score trained weights on a simulator split: AP, ADE / FDE / L2 and TCR (paper Tables I, II).
+    Eval {
+        /// Weights folder (`config.json` + `model.bpk`).
+        #[arg(long, default_value = "weights/compact")]
+        weights: PathBuf,
+        /// `test` or `test-interact` (`val` also works).
+        #[arg(long, value_parser = parse_split)]
+        split: Split,
+        /// The split's first this many scenes.
+        #[arg(long, default_value_t = 10)]
+        scenes: usize,
+        /// Labelled frames (10 Hz) per scene.
+        #[arg(long, default_value_t = 10)]
+        frames_per_scene: usize,
+        /// Write the result as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Write the result as Markdown tables here.
+        #[arg(long)]
+        markdown: Option<PathBuf>,
+    },
+    /// Draw a scene's frames like the paper's Fig. 4: BEV input, ground truth, detections,
+    /// predicted trajectories, colliding futures in red.
+    Render {
+        /// Weights folder of the model to draw.
+        #[arg(long, default_value = "weights/compact")]
+        weights: PathBuf,
+        /// A second weights folder, drawn to the left of `--weights` (e.g. a baseline).
+        #[arg(long)]
+        baseline: Option<PathBuf>,
+        /// `test`, `test-interact`, `val` or `train`.
+        #[arg(long, value_parser = parse_split)]
+        split: Split,
+        /// Scene index within the split.
+        #[arg(long, default_value_t = 0)]
+        scene: u64,
+        /// Labelled frames (10 Hz) to draw.
+        #[arg(long, default_value_t = 10)]
+        frames: usize,
+        /// Folder for `frame_NNNN.png`.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Run the ROS 2 node; takes ROS arguments (`--ros-args -r __ns:=/perception -p key:=value
     /// --params-file params/node.yaml`).
     Node {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         ros_args: Vec<String>,
     },
-    /// Play a bag onto DDS like `ros2 bag play` (`--publish`).
+    /// Run bags through the node's pipeline (front end, model, outputs) as fast as the machine
+    /// goes; or, with `--publish`, play one onto DDS like `ros2 bag play`.
     Replay {
-        /// The bag: a rosbag2 directory, or a single .mcap / .db3 file.
-        bag: PathBuf,
-        /// Publish the recorded messages on DDS with their recorded timing.
+        /// The bags: rosbag2 directories, or single .mcap / .db3 files.
+        #[arg(required = true)]
+        bags: Vec<PathBuf>,
+        /// The trained weights: a folder `itx train` wrote, or the model.bpk inside one.
+        #[arg(long, default_value = "weights/compact")]
+        weights: PathBuf,
+        /// The point-cloud topic that drives frames (default: each bag's first).
+        #[arg(long)]
+        pointcloud_topic: Option<String>,
+        /// Stop each bag after this many frames.
+        #[arg(long)]
+        max_frames: Option<u64>,
+        /// Record the outputs into this new bag directory.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// With `--record`: record the input messages too.
+        #[arg(long, requires = "record")]
+        record_inputs: bool,
+        /// Score the outputs against the bags' `/ground_truth/actors` (paper metrics).
+        #[arg(long)]
+        eval: bool,
+        /// Write BEV PNGs (points, map, ground truth, detections, trajectories) here.
+        #[arg(long)]
+        render: Option<PathBuf>,
+        /// With `--render`: draw every n-th frame.
+        #[arg(long, default_value_t = 1)]
+        render_every: u64,
+        /// Print the summary as JSON here too.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Publish the recorded messages on DDS with their recorded timing instead.
         #[arg(long)]
         publish: bool,
-        /// Playback speed (2 plays twice as fast as recorded).
+        /// With `--publish`: playback speed (2 plays twice as fast as recorded).
         #[arg(long, default_value_t = 1.0)]
         rate: f64,
-        /// Start over at the end, until interrupted.
+        /// With `--publish`: start over at the end, until interrupted.
         #[arg(long = "loop")]
         loop_playback: bool,
-        /// Publish the bag's time on `/clock`.
+        /// With `--publish`: publish the bag's time on `/clock`.
         #[arg(long)]
         clock: bool,
-        /// Wait this long after creating the publishers so subscribers can match [s].
+        /// With `--publish`: wait this long after creating the publishers so subscribers can
+        /// match [s].
         #[arg(long, default_value_t = 0.0)]
         delay: f64,
     },
@@ -147,6 +239,11 @@ enum Dataset {
         #[arg(long)]
         no_camera: bool,
     },
+}
+
+fn parse_split(name: &str) -> Result<Split, String> {
+    Split::from_name(name)
+        .ok_or_else(|| format!("`{name}` is not a split: test, test-interact, val or train"))
 }
 
 /// `20s`, `1.5s`, `500ms`, `2min` or a plain number of seconds → seconds.
@@ -220,7 +317,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 "stamp [s]", "sweeps", "points", "binned", "occupied", "map"
             );
             let mut last_image = None;
-            let summary = replay_bag(
+            let summary = replay_frames(
                 &reader,
                 &mut frontend,
                 pointcloud_topic.as_deref(),
@@ -246,21 +343,17 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     }
                 },
             )?;
-            let c = summary.counters;
             println!(
-                "{} frames from {} ({} messages); skipped: {} malformed, {} point-cloud errors, {} without transform; \
-                 {} frames without map; {} TF errors, {} map errors, {} time jumps back{}",
+                "{} frames from {} ({} messages); {}{}",
                 summary.frames,
                 summary.pointcloud_topic,
                 summary.messages_read,
-                c.malformed_messages,
-                c.point_cloud_errors,
-                c.sweeps_without_transform,
-                c.frames_without_map,
-                c.tf_errors,
-                c.map_errors,
-                c.time_jumps_back,
-                if summary.stopped_early { " (stopped early)" } else { "" }
+                summary.counters,
+                if summary.stopped_early {
+                    " (stopped early)"
+                } else {
+                    ""
+                }
             );
             if let (Some(path), Some(image)) = (png, last_image) {
                 image
@@ -353,12 +446,28 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 progress: true,
                 max_steps: None,
             };
-            let summary = train::run(&config, &Device::flex(), &out, options)?;
+            let summary = train::run(&config, &default_device(), &out, options)?;
             println!(
                 "trained to step {}; weights in {}",
                 summary.next_step,
                 out.display()
             );
+        }
+        Command::Ablate {
+            base,
+            out,
+            steps,
+            only,
+        } => {
+            let base = TrainedModel::load(&base, &default_device())?;
+            let options = ablation::AblationOptions {
+                steps,
+                only,
+                progress: true,
+            };
+            for run in ablation::run(&base, &out, &options)? {
+                println!("{}: {}", run.variant.name, run.folder.display());
+            }
         }
         Command::Bench {
             config,
@@ -373,42 +482,120 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             let mut bench_config = BenchConfig::new(params.model, params.perception);
             bench_config.frames = frames;
             bench_config.actors = actors;
-            println!("{}", bench::run(&bench_config, &Device::flex())?);
+            println!("{}", bench::run(&bench_config, &default_device())?);
+        }
+        Command::Eval {
+            weights,
+            split,
+            scenes,
+            frames_per_scene,
+            json,
+            markdown,
+        } => {
+            let model = TrainedModel::load(&weights, &default_device())?;
+            let options = SplitEval {
+                split,
+                scenes,
+                frames_per_scene,
+                ..SplitEval::default()
+            };
+            let result = evaluate_split(&model, &options, true)?;
+            print!("{result}");
+            let write = |path: &PathBuf, text: String| {
+                std::fs::write(path, text)
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))
+            };
+            if let Some(path) = json {
+                write(&path, serde_json::to_string_pretty(&result)? + "\n")?;
+            }
+            if let Some(path) = markdown {
+                write(&path, result.to_markdown())?;
+            }
+        }
+        Command::Render {
+            weights,
+            baseline,
+            split,
+            scene,
+            frames,
+            out,
+        } => {
+            let device = default_device();
+            let model = TrainedModel::load(&weights, &device)?;
+            let baseline = baseline
+                .map(|path| TrainedModel::load(&path, &device))
+                .transpose()?;
+            let models: Vec<&TrainedModel> = baseline.iter().chain([&model]).collect();
+            let options = SceneRender {
+                split,
+                scene,
+                frames,
+                style: RenderConfig::default(),
+            };
+            let written = render_scene(&models, &options, &out)?;
+            println!("wrote {} frames to {}", written.len(), out.display());
         }
         Command::Node { ros_args } => run_node(NodeArgs::parse(&ros_args)?)?,
         Command::Replay {
-            bag,
+            bags,
+            weights,
+            pointcloud_topic,
+            max_frames,
+            record,
+            record_inputs,
+            eval,
+            render,
+            render_every,
+            json,
             publish,
             rate,
             loop_playback,
             clock,
             delay,
         } => {
-            if !publish {
-                return Err("offline replay with predictions comes with the model; use `itx replay --publish BAG` to \
-                            play a bag onto DDS, or `itx voxelize BAG` to replay it through the BEV front end"
-                    .into());
-            }
             let shutdown = ShutdownSignal::install()?;
-            let options = PlayOptions {
-                rate,
-                loop_playback,
-                clock,
-                delay_s: delay,
-                ..PlayOptions::default()
+            if publish {
+                let [bag] = bags.as_slice() else {
+                    return Err("--publish plays one bag".into());
+                };
+                let options = PlayOptions {
+                    rate,
+                    loop_playback,
+                    clock,
+                    delay_s: delay,
+                    ..PlayOptions::default()
+                };
+                let summary = play_bag(bag, &options, || shutdown.is_requested())?;
+                println!(
+                    "published {} messages in {} pass(es); skipped {}{}",
+                    summary.messages_published,
+                    summary.passes,
+                    summary.messages_skipped,
+                    if summary.stopped_early {
+                        " (stopped early)"
+                    } else {
+                        ""
+                    }
+                );
+                return Ok(());
+            }
+            let mut model = TrainedModel::load(&weights, &default_device())?;
+            let perception = model.config().perception.clone();
+            let options = HarnessOptions {
+                pointcloud_topic,
+                max_frames,
+                record,
+                record_inputs,
+                evaluate: eval,
+                render_dir: render,
+                render_every,
+                progress: true,
             };
-            let summary = play_bag(&bag, &options, || shutdown.is_requested())?;
-            println!(
-                "published {} messages in {} pass(es); skipped {}{}",
-                summary.messages_published,
-                summary.passes,
-                summary.messages_skipped,
-                if summary.stopped_early {
-                    " (stopped early)"
-                } else {
-                    ""
-                }
-            );
+            let summary = harness::run(&bags, &perception, &mut model, &options, Some(&shutdown))?;
+            print!("{summary}");
+            if let Some(path) = json {
+                std::fs::write(&path, serde_json::to_string_pretty(&summary)?)?;
+            }
         }
     }
     Ok(())

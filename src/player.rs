@@ -147,7 +147,7 @@ fn offered_qos(yaml: &str) -> Option<QosProfile> {
 }
 
 /// The QoS a topic is played with (see the module doc).
-fn topic_qos(topic: &TopicInfo) -> QosProfile {
+pub(crate) fn topic_qos(topic: &TopicInfo) -> QosProfile {
     if let Some(qos) = offered_qos(&topic.offered_qos_profiles) {
         return qos;
     }

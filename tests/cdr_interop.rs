@@ -4,10 +4,12 @@
 
 mod support;
 
+use interaction_transformer::node::predicted_objects;
 use interaction_transformer::ros::cdr;
 use interaction_transformer::ros::msgs::{
-    builtin_interfaces::*, geometry_msgs::*, grid_map_msgs::*, interaction_transformer_msgs::*,
-    nav_msgs::*, sensor_msgs::*, std_msgs::*, tf2_msgs::*, visualization_msgs::*, RosMessage,
+    autoware_perception_msgs::*, builtin_interfaces::*, geometry_msgs::*, grid_map_msgs::*,
+    interaction_transformer_msgs::*, nav_msgs::*, sensor_msgs::*, std_msgs::*, tf2_msgs::*,
+    visualization_msgs::*, RosMessage,
 };
 use serde_json::{json, Value};
 
@@ -167,6 +169,75 @@ fn state(sec: i32) -> ActorState {
         vx: 4.0,
         vy: -0.5,
     }
+}
+
+/// A covariance with a distinct value in every cell, so a transposed or shifted array shows.
+fn covariance() -> [f64; 36] {
+    std::array::from_fn(|i| i as f64 * 0.5 - 3.0)
+}
+
+/// An Autoware frame: two objects converted from actors, one with a polygon footprint, a
+/// second path and non-zero covariances, so every field of every type carries a value.
+fn predicted_objects_frame() -> PredictedObjects {
+    let mut objects = predicted_objects(&PredictedActors {
+        header: header(10, "base_link"),
+        actors: vec![predicted_actor(2), predicted_actor(5)],
+    });
+    let object = &mut objects.objects[1];
+    object.classification.push(ObjectClassification {
+        label: ObjectClassification::PEDESTRIAN,
+        probability: 0.25,
+    });
+    let kinematics = &mut object.kinematics;
+    kinematics.initial_pose_with_covariance.covariance = covariance();
+    kinematics.initial_twist_with_covariance.covariance = covariance();
+    kinematics.initial_acceleration_with_covariance = AccelWithCovariance {
+        accel: Accel {
+            linear: Vector3 {
+                x: 0.5,
+                y: -0.1,
+                z: 0.0,
+            },
+            angular: Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.02,
+            },
+        },
+        covariance: covariance(),
+    };
+    let mut second = kinematics.predicted_paths[0].clone();
+    second.confidence = 0.125;
+    second.path.truncate(3);
+    kinematics.predicted_paths.push(second);
+    object.shape = Shape {
+        shape_type: Shape::POLYGON,
+        footprint: Polygon {
+            points: vec![
+                Point32 {
+                    x: 1.0,
+                    y: 0.5,
+                    z: 0.0,
+                },
+                Point32 {
+                    x: -1.0,
+                    y: 0.5,
+                    z: 0.0,
+                },
+                Point32 {
+                    x: 0.0,
+                    y: -0.75,
+                    z: 0.0,
+                },
+            ],
+        },
+        dimensions: Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: 1.75,
+        },
+    };
+    objects
 }
 
 /// Decodes bytes and tells whether they give back the original message.
@@ -384,6 +455,55 @@ fn cases() -> Vec<Case> {
         case(GroundTruthActors {
             header: header(9, "map"),
             actors: vec![],
+        }),
+        case(Point32 {
+            x: 0.5,
+            y: -1.25,
+            z: 3.0,
+        }),
+        case(predicted_objects_frame().objects[1].shape.footprint.clone()),
+        case(
+            predicted_objects_frame().objects[1]
+                .kinematics
+                .initial_pose_with_covariance,
+        ),
+        case(
+            predicted_objects_frame().objects[0]
+                .kinematics
+                .initial_twist_with_covariance
+                .twist,
+        ),
+        case(
+            predicted_objects_frame().objects[1]
+                .kinematics
+                .initial_twist_with_covariance,
+        ),
+        case(
+            predicted_objects_frame().objects[1]
+                .kinematics
+                .initial_acceleration_with_covariance
+                .accel,
+        ),
+        case(
+            predicted_objects_frame().objects[1]
+                .kinematics
+                .initial_acceleration_with_covariance,
+        ),
+        case(predicted_objects_frame().objects[0].object_id),
+        case(predicted_objects_frame().objects[1].classification[1]),
+        case(predicted_objects_frame().objects[1].shape.clone()),
+        case(
+            predicted_objects_frame().objects[0]
+                .kinematics
+                .predicted_paths[0]
+                .clone(),
+        ),
+        case(predicted_objects_frame().objects[1].kinematics.clone()),
+        case(predicted_objects_frame().objects[0].clone()),
+        case(predicted_objects_frame()),
+        case(PredictedObjects {
+            header: header(11, "base_link"),
+            objects: vec![],
         }),
     ]
 }

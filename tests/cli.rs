@@ -96,7 +96,7 @@ fn the_readme_main_job_runs_on_the_bundled_simulated_bag() {
     ]));
     assert!(text.contains("30 frames from /lidar/points"), "{text}");
     assert!(
-        text.contains("0 without transform; 0 frames without map"),
+        text.contains("0 sweeps without transform; 0 frames without map"),
         "{text}"
     );
     let frames: Vec<&str> = text

@@ -7,7 +7,7 @@ use interaction_transformer::bag::BagReader;
 use interaction_transformer::bev::{BevGeometry, BevTensor, VoxelizerConfig};
 use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::frontend::{Frontend, FrontendError};
-use interaction_transformer::replay::replay_bag;
+use interaction_transformer::replay::replay_frames;
 use interaction_transformer::ros::cdr;
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::geometry_msgs::{
@@ -343,7 +343,7 @@ fn the_synthetic_bag_voxelizes_with_vehicles_where_the_ground_truth_is() {
     let bins = config.bev.z_bins();
     let mut frontend = Frontend::new(config).unwrap();
     let mut tensors = vec![];
-    let summary = replay_bag(&reader, &mut frontend, None, None, None, |frame| {
+    let summary = replay_frames(&reader, &mut frontend, None, None, None, |frame| {
         assert!(
             frame.map_used,
             "the map and TF arrive before the first sweep"
@@ -448,7 +448,7 @@ fn replay_is_deterministic() {
     let run = || {
         let mut frontend = Frontend::new(PerceptionConfig::default()).unwrap();
         let mut sums = vec![];
-        replay_bag(&reader, &mut frontend, None, Some(5), None, |f| {
+        replay_frames(&reader, &mut frontend, None, Some(5), None, |f| {
             sums.push(f.tensor.data.iter().map(|v| *v as f64).sum::<f64>())
         })
         .unwrap();

@@ -6,6 +6,7 @@ use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 use burn::tensor::{Device, Tensor, TensorData};
 use interaction_transformer::bev::BevGeometry;
 use interaction_transformer::boxes::BevBox;
+use interaction_transformer::inference::default_device;
 use interaction_transformer::model::bev_backbone::{BevBackboneConfig, InceptionBlockConfig};
 use interaction_transformer::model::detection::{
     decode_box, decode_yaw, encode_box, encode_yaw, wrap_angle_rad, DecodeError,
@@ -60,7 +61,7 @@ fn grid_8m() -> BevGeometry {
 
 #[test]
 fn every_block_has_the_documented_output_shape() {
-    let device = Device::flex();
+    let device = default_device();
     let block = InceptionBlockConfig::new(6).init(&device);
     assert_eq!(
         block.forward(Tensor::zeros([2, 6, 5, 7], &device)).dims(),
@@ -118,7 +119,7 @@ fn every_block_has_the_documented_output_shape() {
 
 #[test]
 fn invalid_configs_are_typed_errors() {
-    let device = Device::flex();
+    let device = default_device();
     let good = BevBackboneConfig::new(4, 8, 2, vec![8, 16], vec![1, 1], 4, 8);
     let mut no_stage_at_stride = good.clone();
     no_stage_at_stride.output_stride = 8;
@@ -298,7 +299,7 @@ fn head_output(cells: &[(usize, usize, usize, f32, [f32; 7])], device: &Device) 
 
 #[test]
 fn decoding_thresholds_offsets_and_suppresses() {
-    let device = Device::flex();
+    let device = default_device();
     let grid = grid_8m(); // stride 4 → 4 × 4 cells of 2 m, centres at 1, 3, 5, 7 m
     let target = bx(3.3, 4.6, 4.0, 2.0, 0.5);
     let flipped = bx(1.2, 0.9, 3.0, 1.5, 2.8);
@@ -373,7 +374,7 @@ fn decoding_thresholds_offsets_and_suppresses() {
 
 #[test]
 fn nan_head_outputs_decode_to_nothing() {
-    let device = Device::flex();
+    let device = default_device();
     let nan = [f32::NAN; 7];
     let head = head_output(
         &[(0, 0, 0, f32::NAN, [0.0; 7]), (0, 1, 1, 3.0, nan)],
@@ -422,7 +423,7 @@ fn targets_of_a_hand_built_scene() {
     assert!((t[3] - 4.0f32.ln()).abs() < 1e-6);
     assert_eq!(targets.box_target(0, 6, 6), [0.0; 7]);
 
-    let tensors = targets.to_tensors(&Device::flex());
+    let tensors = targets.to_tensors(&default_device());
     assert_eq!(tensors.positive.dims(), [2, 1, 8, 8]);
     assert_eq!(tensors.boxes.dims(), [2, 7, 8, 8]);
     assert_eq!(tensors.positives, 6);
@@ -461,7 +462,7 @@ fn targets_of_a_hand_built_scene() {
 
 #[test]
 fn bce_and_hard_negative_mining_by_hand() {
-    let device = Device::flex();
+    let device = default_device();
     let logits = Tensor::<1>::from_floats([0.0, 2.0, -3.0, 100.0, -100.0, -100.0], &device);
     let targets = Tensor::<1>::from_floats([1.0, 0.0, 1.0, 1.0, 0.0, 1.0], &device);
     let expected = [
@@ -494,7 +495,7 @@ fn bce_and_hard_negative_mining_by_hand() {
 
 #[test]
 fn detection_loss_on_a_hand_computed_case() {
-    let device = Device::flex();
+    let device = default_device();
     // One sample, 1 × 4 cells; cell 0 is positive.
     let grid = BevGeometry {
         x_min_m: 0.0,

@@ -9,10 +9,11 @@ use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::store::bridge::to_data;
 use burn::store::ModuleSnapshot;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Tensor, TensorData};
 use interaction_transformer::bev::{BevGeometry, BevTensor, VoxelizerConfig};
 use interaction_transformer::boxes::BevBox;
 use interaction_transformer::camera::CameraIntrinsics;
+use interaction_transformer::inference::default_device;
 use interaction_transformer::model::bev_backbone::BevBackboneConfig;
 use interaction_transformer::model::continuous_fusion::occupied_cell_heights;
 use interaction_transformer::model::detection_targets::TargetConfig;
@@ -118,7 +119,7 @@ fn named_params(module: &impl ModuleSnapshot) -> HashMap<String, Vec<f32>> {
 
 #[test]
 fn a_tiny_detector_overfits_a_tiny_batch_and_reloads_exactly() {
-    let device = Device::flex().autodiff();
+    let device = default_device().autodiff();
     // A fixed initialisation: the check below asks for boxes good to IoU 0.5 after 60 steps,
     // which some random draws reach later than others.
     device.seed(1);
@@ -153,7 +154,7 @@ fn a_tiny_detector_overfits_a_tiny_batch_and_reloads_exactly() {
 
     // The trained model, for inference, saved and loaded into a fresh one: identical output.
     let trained = model.valid();
-    let flex = Device::flex();
+    let flex = default_device();
     let input = input.inner();
     let before = floats(trained.forward(input.clone(), None).head.into_data());
     let dir = tempfile::tempdir().unwrap();
@@ -209,7 +210,7 @@ fn camera_from_base() -> Isometry3<f64> {
 
 #[test]
 fn the_camera_path_fuses_and_trains_the_image_stream() {
-    let device = Device::flex().autodiff();
+    let device = default_device().autodiff();
     device.seed(2);
     let voxelizer = VoxelizerConfig {
         grid: grid(),
@@ -377,7 +378,7 @@ fn burn_name(torch: &str) -> String {
 
 #[test]
 fn torchvision_resnet18_weights_land_where_their_names_say() {
-    let device = Device::flex();
+    let device = default_device();
     let config = tiny_config(4).with_image(Some(
         ImageStreamConfig::new()
             .with_base_width(2)
@@ -457,7 +458,7 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
 
 #[test]
 fn the_compact_detector_runs_a_full_frame() {
-    let device = Device::flex();
+    let device = default_device();
     let config = DetectorConfig::compact(42);
     let model = config.init(&device).unwrap();
     let geometry = BevGeometry {

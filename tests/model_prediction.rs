@@ -5,6 +5,7 @@
 use burn::tensor::{Device, Tensor, TensorData};
 use interaction_transformer::bev::BevGeometry;
 use interaction_transformer::boxes::BevBox;
+use interaction_transformer::inference::default_device;
 use interaction_transformer::model::prediction::{
     ActorBatch, ActorLimits, AttentionNormalization, ConvSocialPoolConfig, FeatureGrid,
     InteractionConfig, InteractionTransformerConfig, PredictionError, PredictorConfig,
@@ -86,7 +87,7 @@ fn grid() -> FeatureGrid {
 
 #[test]
 fn every_ablation_gives_the_documented_shapes() {
-    let device = Device::flex();
+    let device = default_device();
     let detections = [
         det(0, 1.0, 2.0, 0.3),
         det(1, -3.0, 0.5, 2.0),
@@ -169,7 +170,7 @@ fn every_ablation_gives_the_documented_shapes() {
 
 #[test]
 fn bad_configs_and_shapes_are_typed_errors() {
-    let device = Device::flex();
+    let device = default_device();
     let reject =
         |c: PredictorConfig| matches!(c.init(&device), Err(PredictionError::InvalidConfig(_)));
     assert!(
@@ -234,7 +235,7 @@ fn moved_scene(angle_rad: f32, shift_m: (f32, f32)) -> Vec<Detection> {
 
 #[test]
 fn actor_frame_model_is_invariant_to_moving_the_scene_and_global_frame_is_not() {
-    let device = Device::flex();
+    let device = default_device();
     let (angle, shift) = (0.7, (12.0, -5.0));
     let batch = |d: &[Detection]| {
         ActorBatch::from_detections(d, 1, ActorLimits::default(), &device).unwrap()
@@ -302,7 +303,7 @@ fn actor_frame_model_is_invariant_to_moving_the_scene_and_global_frame_is_not() 
 
 #[test]
 fn padded_slots_do_not_change_real_actors_through_the_recurrent_loop() {
-    let device = Device::flex();
+    let device = default_device();
     let model = PredictorConfig::paper(D_F).init(&device).unwrap();
     let scene = moved_scene(0.0, (0.0, 0.0));
     let alone =

@@ -3,6 +3,7 @@
 
 use burn::tensor::{Device, Tensor, TensorData};
 use interaction_transformer::boxes::BevBox;
+use interaction_transformer::inference::default_device;
 use interaction_transformer::model::prediction::{
     associate, ActorBatch, ActorLimits, PredictionError, PredictionLossConfig, PredictionTargets,
     TrajectoryOutput,
@@ -108,7 +109,7 @@ fn output(values: Vec<f32>, refine: bool, device: &Device) -> TrajectoryOutput {
 
 #[test]
 fn targets_are_encoded_in_each_detection_frame() {
-    let device = Device::flex();
+    let device = default_device();
     let (actors, labels) = scene(&device);
     let targets = PredictionTargets::new(&actors, &labels, &config(), &device).unwrap();
     assert_eq!(targets.associated_count(), 2);
@@ -145,7 +146,7 @@ fn targets_are_encoded_in_each_detection_frame() {
 
 #[test]
 fn regression_heading_and_flip_terms_match_hand_values() {
-    let device = Device::flex();
+    let device = default_device();
     let (actors, labels) = scene(&device);
     let targets = PredictionTargets::new(&actors, &labels, &config(), &device).unwrap();
 
@@ -199,7 +200,7 @@ fn regression_heading_and_flip_terms_match_hand_values() {
 
 #[test]
 fn collision_loss_pushes_overlapping_forecasts_apart_and_vanishes_when_apart() {
-    let device = Device::flex().autodiff();
+    let device = default_device().autodiff();
     // A at (0, 0) and B at (3, 0), both heading +x, 4 m long: boxes overlap by 1 m.
     // C sits on top of A without a label of its own: it must not count.
     let boxes = [bx(0.0, 0.0, 0.0), bx(3.0, 0.0, 0.0), bx(0.5, 0.0, 0.0)];
@@ -286,7 +287,7 @@ fn collision_loss_pushes_overlapping_forecasts_apart_and_vanishes_when_apart() {
 
 #[test]
 fn bad_labels_are_typed_errors() {
-    let device = Device::flex();
+    let device = default_device();
     let (actors, labels) = scene(&device);
     let build =
         |labels: &[Vec<ActorLabel>]| PredictionTargets::new(&actors, labels, &config(), &device);

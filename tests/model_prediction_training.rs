@@ -7,6 +7,7 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use interaction_transformer::bev::BevGeometry;
 use interaction_transformer::boxes::BevBox;
+use interaction_transformer::inference::default_device;
 use interaction_transformer::model::prediction::{
     ActorBatch, ActorLimits, FeatureGrid, InteractionConfig, InteractionTransformerConfig,
     PredictionLossConfig, PredictionTargets, PredictorConfig, RelativeFrame, SecondStageConfig,
@@ -123,7 +124,7 @@ fn tiny_batch(device: &Device) -> (ActorBatch, Vec<Vec<ActorLabel>>) {
 
 #[test]
 fn a_tiny_model_overfits_a_tiny_batch() {
-    let device = Device::flex().autodiff();
+    let device = default_device().autodiff();
     device.seed(1);
     let mut rng = StdRng::seed_from_u64(2);
     let feature_map = random_tensor([2, D_F, 8, 8], &mut rng, &device);
@@ -171,7 +172,7 @@ fn a_tiny_model_overfits_a_tiny_batch() {
 
 #[test]
 fn save_then_load_gives_identical_outputs() {
-    let device = Device::flex();
+    let device = default_device();
     device.seed(3);
     let mut rng = StdRng::seed_from_u64(4);
     let feature_map = random_tensor([2, D_F, 8, 8], &mut rng, &device);
@@ -290,7 +291,7 @@ fn far_and_near_attention(
 /// Trains a one-pass Transformer with the given relative embedding on fresh interaction
 /// scenes; returns the (far, near) attention before and after.
 fn train_interaction_model(frame: RelativeFrame) -> ((f32, f32), (f32, f32)) {
-    let device = Device::flex().autodiff();
+    let device = default_device().autodiff();
     device.seed(21);
     let mut rng = StdRng::seed_from_u64(22);
     let transformer = InteractionTransformerConfig::new(D_F)

@@ -6,9 +6,10 @@ use interaction_transformer::ros::msgs::definition::{
     message_definition, parse_msg, registered_types, ElementType, Multiplicity,
 };
 use interaction_transformer::ros::msgs::{
-    autoware_internal_debug_msgs::*, builtin_interfaces::*, diagnostic_msgs::*, geometry_msgs::*,
-    grid_map_msgs::*, interaction_transformer_msgs::*, nav_msgs::*, rosgraph_msgs::*,
-    sensor_msgs::*, std_msgs::*, tf2_msgs::*, visualization_msgs::*, RosMessage,
+    autoware_internal_debug_msgs::*, autoware_perception_msgs::*, builtin_interfaces::*,
+    diagnostic_msgs::*, geometry_msgs::*, grid_map_msgs::*, interaction_transformer_msgs::*,
+    nav_msgs::*, rosgraph_msgs::*, sensor_msgs::*, std_msgs::*, tf2_msgs::*,
+    unique_identifier_msgs::*, visualization_msgs::*, RosMessage,
 };
 use serde_reflection::{ContainerFormat, Format, Tracer, TracerConfig};
 
@@ -111,6 +112,13 @@ fn rust_types_match_msg_definitions() {
     check::<Pose>(c);
     check::<Transform>(c);
     check::<TransformStamped>(c);
+    check::<Point32>(c);
+    check::<Polygon>(c);
+    check::<PoseWithCovariance>(c);
+    check::<Twist>(c);
+    check::<TwistWithCovariance>(c);
+    check::<Accel>(c);
+    check::<AccelWithCovariance>(c);
     check::<PointField>(c);
     check::<PointCloud2>(c);
     check::<Image>(c);
@@ -138,6 +146,13 @@ fn rust_types_match_msg_definitions() {
     check::<DiagnosticArray>(c);
     check::<Clock>(c);
     check::<Float64Stamped>(c);
+    check::<Uuid>(c);
+    check::<ObjectClassification>(c);
+    check::<Shape>(c);
+    check::<PredictedPath>(c);
+    check::<PredictedObjectKinematics>(c);
+    check::<PredictedObject>(c);
+    check::<PredictedObjects>(c);
     let mut registered: Vec<_> = registered_types().collect();
     registered.sort();
     checked.sort();

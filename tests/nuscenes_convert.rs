@@ -11,7 +11,7 @@ use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::frontend::Frontend;
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig, NuScenes, NuScenesError};
 use interaction_transformer::pointcloud::{decode_point_cloud, PointCloudLimits};
-use interaction_transformer::replay::replay_bag;
+use interaction_transformer::replay::replay_frames;
 use interaction_transformer::ros::msgs::interaction_transformer_msgs::{
     ActorClass, ActorState, GroundTruthActors,
 };
@@ -598,7 +598,7 @@ fn scene_converts_to_the_simulator_topics_with_interpolated_labels() {
     let max_sweeps = config.bev.max_sweeps;
     let mut frontend = Frontend::new(config).unwrap();
     let mut stamps = Vec::new();
-    let replay = replay_bag(&bag, &mut frontend, None, None, None, |frame| {
+    let replay = replay_frames(&bag, &mut frontend, None, None, None, |frame| {
         assert!(frame.stats.points_binned > 0);
         assert_eq!(frame.sweeps_used, (stamps.len() + 1).min(max_sweeps));
         stamps.push(frame.stamp_ns);

@@ -2,21 +2,17 @@
 //! `map` into `base_link`, forward/backward, the loss falling on a tiny batch, save → load,
 //! checkpoint → resume, and the benchmark.
 
+mod support;
+
 use std::time::Instant;
 
 use burn::config::Config;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
-use interaction_transformer::bev::{BevGeometry, BevTensor, VoxelizerConfig};
-use interaction_transformer::config::PerceptionConfig;
-use interaction_transformer::model::bev_backbone::BevBackboneConfig;
-use interaction_transformer::model::detection_targets::TargetConfig;
-use interaction_transformer::model::network::{ActorSource, ModelConfig};
-use interaction_transformer::model::prediction::{
-    InteractionConfig, InteractionTransformerConfig, PredictorConfig, SecondStageConfig,
-};
-use interaction_transformer::model::DetectorConfig;
+use interaction_transformer::bev::{BevGeometry, BevTensor};
+use interaction_transformer::inference::default_device;
+use interaction_transformer::model::network::ActorSource;
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::geometry_msgs::{Point, Pose, Quaternion};
 use interaction_transformer::ros::msgs::interaction_transformer_msgs::{
@@ -26,45 +22,7 @@ use interaction_transformer::sim::SimConfig;
 use interaction_transformer::train::data::{labels_in_base, stack, Example, ExampleBuilder};
 use interaction_transformer::train::{self, RunOptions, TrainConfig, TrainParams};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-
-fn perception() -> PerceptionConfig {
-    let mut config = PerceptionConfig::default();
-    config.bev = VoxelizerConfig {
-        grid: BevGeometry {
-            x_min_m: -25.6,
-            x_max_m: 25.6,
-            y_min_m: -25.6,
-            y_max_m: 25.6,
-            resolution_m: 1.6,
-        },
-        z_min_m: -0.5,
-        z_max_m: 3.5,
-        z_bin_m: 2.0,
-        max_sweeps: 2,
-        ..config.bev
-    };
-    config
-}
-
-fn tiny_model(bev: VoxelizerConfig) -> ModelConfig {
-    let detector = DetectorConfig::new(
-        BevBackboneConfig::new(bev.channels(), 8, 2, vec![8, 16], vec![1, 1], 4, 16),
-        16,
-    )
-    .with_targets(TargetConfig::new().with_positive_radius_m(4.0));
-    let transformer = InteractionTransformerConfig::new(16)
-        .with_d_key(8)
-        .with_d_feature_branch(8)
-        .with_d_relative_branch(8)
-        .with_d_hidden(16)
-        .with_d_embedding(8);
-    let predictor = PredictorConfig::new(16)
-        .with_second_stage(Some(SecondStageConfig::new(
-            InteractionConfig::Transformer(transformer),
-        )))
-        .with_d_hidden(16);
-    ModelConfig::new(bev, detector, predictor)
-}
+use support::tiny::{tiny_model, tiny_perception};
 
 fn scene() -> SimConfig {
     SimConfig {
@@ -76,7 +34,7 @@ fn scene() -> SimConfig {
 
 /// Two simulated frames of seed 0 through the front end.
 fn examples() -> Vec<Example> {
-    let builder = ExampleBuilder::new(perception()).unwrap();
+    let builder = ExampleBuilder::new(tiny_perception()).unwrap();
     let started = Instant::now();
     let examples = builder.examples(&scene(), 0..1, 2).unwrap();
     println!("2 examples in {:.2} s", started.elapsed().as_secs_f64());
@@ -187,9 +145,9 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
         "the front end filled the tensor: {bev_nonzero}"
     );
 
-    let device = Device::flex().autodiff();
+    let device = default_device().autodiff();
     device.seed(1);
-    let config = tiny_model(perception().bev);
+    let config = tiny_model(tiny_perception().bev);
     let mut model = config.init(&device).unwrap();
     let refs: Vec<&Example> = examples.iter().collect();
     let batch = stack(&refs, model.input_shape(), &device).unwrap();
@@ -220,7 +178,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
     // Inference: the overfitted actors come back with six 0.5 s waypoints each; save → load
     // into a fresh model gives identical messages.
     let trained = model.valid();
-    let flex = Device::flex();
+    let flex = default_device();
     let [channels, rows, cols] = trained.input_shape();
     let frame = BevTensor {
         channels,
@@ -270,7 +228,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
 }
 
 fn tiny_train_config(steps: usize) -> TrainConfig {
-    let perception = perception();
+    let perception = tiny_perception();
     let train = TrainParams {
         steps,
         batch_size: 2,
@@ -289,7 +247,7 @@ fn tiny_train_config(steps: usize) -> TrainConfig {
 
 #[test]
 fn a_resumed_run_continues_at_the_same_step_with_the_same_loss() {
-    let flex = Device::flex();
+    let flex = default_device();
     let whole_dir = tempfile::tempdir().unwrap();
     let config = tiny_train_config(6);
     let fresh = RunOptions::default();
@@ -339,7 +297,7 @@ fn a_resumed_run_continues_at_the_same_step_with_the_same_loss() {
 
 #[test]
 fn the_benchmark_times_every_stage_of_two_frames() {
-    let perception = perception();
+    let perception = tiny_perception();
     let mut config = interaction_transformer::model::bench::BenchConfig::new(
         tiny_model(perception.bev.clone()),
         perception,
@@ -347,7 +305,7 @@ fn the_benchmark_times_every_stage_of_two_frames() {
     config.frames = 2;
     config.actors = 5;
     config.scene = scene();
-    let report = interaction_transformer::model::bench::run(&config, &Device::flex()).unwrap();
+    let report = interaction_transformer::model::bench::run(&config, &default_device()).unwrap();
     println!("{report}");
     assert_eq!((report.frames, report.actors), (2, 5));
     let stages = [report.voxelize, report.detect, report.prediction];
@@ -365,7 +323,7 @@ fn the_benchmark_times_every_stage_of_two_frames() {
     let flops = |n| interaction_transformer::model::bench::prediction_flops(predictor, n);
     assert!(flops(20) > 2 * flops(10));
     config.actors = 0;
-    assert!(interaction_transformer::model::bench::run(&config, &Device::flex()).is_err());
+    assert!(interaction_transformer::model::bench::run(&config, &default_device()).is_err());
 }
 
 #[test]
@@ -396,7 +354,7 @@ fn detections_and_missed_labels_stay_within_the_actor_limit() {
     let device = Device::flex().autodiff();
     device.seed(3);
     let limit = 4;
-    let config = tiny_model(perception().bev).with_max_actors_per_sample(limit);
+    let config = tiny_model(tiny_perception().bev).with_max_actors_per_sample(limit);
     let model = config.init(&device).unwrap();
     let refs: Vec<&Example> = examples.iter().collect();
     let mut batch = stack(&refs, model.input_shape(), &device).unwrap();

@@ -9,6 +9,15 @@ use crate::boxes::BevBox;
 /// For each of `ious`, how many of `detections` (one frame) overlap another one by more than
 /// that IoU at some future step.
 pub(super) fn colliding_actors(detections: &[&EvalDetection], ious: &[f32]) -> Vec<usize> {
+    let worst_iou = worst_future_iou(detections);
+    ious.iter()
+        .map(|&limit| worst_iou.iter().filter(|&&w| w > limit).count())
+        .collect()
+}
+
+/// For each of `detections` (one frame), its largest IoU with another one at a common future
+/// step (0 alone); it collides at IoU limit `l` when this exceeds `l`.
+pub(crate) fn worst_future_iou(detections: &[&EvalDetection]) -> Vec<f32> {
     let mut worst_iou = vec![0.0f32; detections.len()];
     for (i, a) in detections.iter().enumerate() {
         for (j, b) in detections.iter().enumerate().skip(i + 1) {
@@ -22,9 +31,7 @@ pub(super) fn colliding_actors(detections: &[&EvalDetection], ious: &[f32]) -> V
             worst_iou[j] = worst_iou[j].max(iou);
         }
     }
-    ious.iter()
-        .map(|&limit| worst_iou.iter().filter(|&&w| w > limit).count())
-        .collect()
+    worst_iou
 }
 
 fn moved(bbox: &BevBox, &[x_m, y_m, yaw_rad]: &[f32; 3]) -> BevBox {

@@ -14,6 +14,7 @@ mod fixed_recall;
 mod matching;
 mod report;
 
+pub(crate) use collision::worst_future_iou;
 pub use error::MetricsError;
 pub use report::{
     ApAtIou, AtRecall, CollisionRate, Displacement, ProtocolReport, RecallMetrics, RecallReport,

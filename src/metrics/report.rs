@@ -269,44 +269,115 @@ fn write_table(f: &mut fmt::Formatter, groups: &[Group]) -> fmt::Result {
     Ok(())
 }
 
-impl fmt::Display for Report {
-    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+impl Report {
+    /// The same tables as the text layout, as GitHub-flavoured Markdown: one table per
+    /// protocol, a column per (metric, IoU or recall), and the recall notes as a list.
+    pub fn to_markdown(&self) -> String {
+        let mut text = self.headline();
+        let table = |groups: &[Group]| {
+            let columns: Vec<(String, &str)> = groups
+                .iter()
+                .flat_map(|g| {
+                    g.columns
+                        .iter()
+                        .map(|(sub, value)| (format!("{} {sub}", g.heading), value.as_str()))
+                })
+                .collect();
+            let row = |cells: Vec<&str>| format!("| {} |\n", cells.join(" | "));
+            row(columns.iter().map(|c| c.0.as_str()).collect())
+                + &row(columns.iter().map(|_| "---:").collect())
+                + &row(columns.iter().map(|c| c.1).collect())
+        };
+        for protocol in &self.protocols {
+            let mut groups = vec![self.ap_group()];
+            groups.extend(recall_groups(protocol));
+            text += &format!("\n\n### {}\n\n{}\n", protocol.title, table(&groups));
+            for r in &protocol.recalls {
+                text += &format!("- {}\n", recall_note(r));
+            }
+        }
+        if self.protocols.is_empty() {
+            text += &format!("\n\n{}", table(&[self.ap_group()]));
+        }
+        text
+    }
+
+    fn headline(&self) -> String {
         let region = match self.region {
             EvalRegion::AroundEgo { radius_m } => format!("within {radius_m} m of the ego"),
             EvalRegion::Front { range_m } => format!("ahead of the ego within {range_m} m"),
         };
-        writeln!(
-            f,
+        format!(
             "{} frames, {} vehicles {region} ({} without LiDAR points ignored), {} detections",
             self.frames, self.labels, self.ignored_labels, self.detections
-        )?;
+        )
+    }
+}
+
+/// What happened at one target recall, in words.
+fn recall_note(r: &RecallReport) -> String {
+    match &r.result {
+        AtRecall::Reached(m) => format!(
+            "recall{}: score >= {:.3}, {} kept, {} true positives",
+            r.target_recall, m.score_threshold, m.kept_detections, m.true_positives
+        ),
+        AtRecall::Unreachable { max_recall } => format!(
+            "recall{}: n/r, not reached (all detections reach {} %)",
+            r.target_recall,
+            percent(*max_recall, 1)
+        ),
+        AtRecall::NoGroundTruth => format!("recall{}: no ground truth", r.target_recall),
+    }
+}
+
+impl fmt::Display for Report {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        writeln!(f, "{}", self.headline())?;
         for protocol in &self.protocols {
             writeln!(f, "\n{}", protocol.title)?;
             let mut groups = vec![self.ap_group()];
             groups.extend(recall_groups(protocol));
             write_table(f, &groups)?;
             for r in &protocol.recalls {
-                match &r.result {
-                    AtRecall::Reached(m) => writeln!(
-                        f,
-                        "recall{}: score >= {:.3}, {} kept, {} true positives",
-                        r.target_recall, m.score_threshold, m.kept_detections, m.true_positives
-                    )?,
-                    AtRecall::Unreachable { max_recall } => writeln!(
-                        f,
-                        "recall{}: n/r, not reached (all detections reach {})",
-                        r.target_recall,
-                        percent(*max_recall, 1) + " %"
-                    )?,
-                    AtRecall::NoGroundTruth => {
-                        writeln!(f, "recall{}: no ground truth", r.target_recall)?
-                    }
-                }
+                writeln!(f, "{}", recall_note(r))?;
             }
         }
         if self.protocols.is_empty() {
             write_table(f, &[self.ap_group()])?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::matching::tests::{car, det, label};
+    use super::super::{EvalConfig, Evaluator, FrameEval};
+
+    #[test]
+    fn markdown_has_one_column_per_metric_and_the_same_values() {
+        // One hit, one false positive ranked above it: AP 50 %, recall 1 at score 0.6.
+        let frame = FrameEval {
+            detections: vec![det(car(10.0, 0.0), 0.6), det(car(-20.0, 5.0), 0.9)],
+            ground_truth: vec![label(car(10.0, 0.0), 5)],
+        };
+        let mut evaluator = Evaluator::default();
+        evaluator.add(frame).unwrap();
+        let report = evaluator.report(&EvalConfig::default()).unwrap();
+        let markdown = report.to_markdown();
+        let tables: Vec<&str> = markdown
+            .lines()
+            .filter(|l| l.starts_with("| AP (%) IoU0.5 |"))
+            .collect();
+        assert_eq!(tables.len(), 2, "{markdown}");
+        assert!(tables[0].contains("| ADE (cm) recall0.7 | ADE (cm) recall0.9 |"));
+        assert!(tables[0].contains("| TCR IoU0.05 (%) recall0.7 |"));
+        assert!(tables[1].contains("| L2 @ 3s (cm) recall0.8 |"));
+        let columns = tables[0].matches(" | ").count() + 1;
+        let rule = markdown.lines().find(|l| l.starts_with("| ---:")).unwrap();
+        assert_eq!(rule.matches("---:").count(), columns);
+        assert!(markdown.contains("| 50.00 | 50.00 |"), "{markdown}");
+        assert!(markdown.contains("- recall0.7: score >= 0.600, 2 kept, 1 true positives"));
+        assert!(markdown.starts_with(&report.to_string().lines().next().unwrap().to_string()));
     }
 }

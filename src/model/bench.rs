@@ -59,23 +59,27 @@ pub enum BenchError {
 }
 
 /// p50 and p99 of one stage [ms].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Percentiles {
     pub p50_ms: f64,
     pub p99_ms: f64,
 }
 
 impl Percentiles {
-    fn of(mut samples_s: Vec<f64>) -> Self {
+    /// Of durations in seconds; `None` without samples.
+    pub fn of(mut samples_s: Vec<f64>) -> Option<Self> {
+        if samples_s.is_empty() {
+            return None;
+        }
         samples_s.sort_by(f64::total_cmp);
         let at = |q: f64| {
             let i = ((samples_s.len() - 1) as f64 * q).round() as usize;
             samples_s[i] * 1e3
         };
-        Self {
+        Some(Self {
             p50_ms: at(0.5),
             p99_ms: at(0.99),
-        }
+        })
     }
 }
 
@@ -277,13 +281,15 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         }
     }
     let [voxelize, detect, prediction, frame] = times.map(Percentiles::of);
+    let timed =
+        |p: Option<Percentiles>| p.ok_or_else(|| BenchError::Invalid("no timed frame".into()));
     Ok(BenchReport {
         frames: config.frames,
         actors: config.actors,
-        voxelize,
-        detect,
-        prediction,
-        frame,
+        voxelize: timed(voxelize)?,
+        detect: timed(detect)?,
+        prediction: timed(prediction)?,
+        frame: timed(frame)?,
         detector_flops: config.model.detector.flops([h, w]),
         prediction_flops: prediction_flops(&config.model.predictor, config.actors),
     })

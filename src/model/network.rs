@@ -238,13 +238,7 @@ impl InteractionTransformerNet {
         source: ActorSource,
     ) -> Result<NetLoss, NetError> {
         self.check_input(&bev)?;
-        let batch = bev.dims()[0];
-        if labels.len() != batch {
-            return Err(NetError::LabelBatch {
-                labels: labels.len(),
-                batch,
-            });
-        }
+        check_labels(labels, bev.dims()[0])?;
         let device = bev.device();
         let grid = self.config.bev.grid;
         let stride = self.detector.output_stride();
@@ -253,25 +247,13 @@ impl InteractionTransformerNet {
             DetectionTargets::build(labels, &grid, stride, &self.config.detector.targets)?
                 .to_tensors(&device);
         let detection = self.config.detector.loss.loss(head.clone(), &targets);
-
-        let boxes = match source {
-            ActorSource::GroundTruth => label_detections(labels, |_, _| true),
+        let found = match source {
+            ActorSource::GroundTruth => Vec::new(),
             ActorSource::Detections => {
-                let found =
-                    decode_detections(head.detach(), &grid, stride, &self.config.detector.decode)?;
-                self.with_missed_labels(found, labels)
+                decode_detections(head.detach(), &grid, stride, &self.config.detector.decode)?
             }
         };
-        let actors = ActorBatch::from_detections(&boxes, batch, self.limits(), &device)?;
-        let output = self
-            .predictor
-            .forward(features, &self.feature_grid(), &actors)?;
-        let prediction_targets =
-            PredictionTargets::new(&actors, labels, &self.config.prediction_loss, &device)?;
-        let prediction = self
-            .config
-            .prediction_loss
-            .loss(&output, &prediction_targets, &actors)?;
+        let prediction = self.forward_prediction_train(features, found, labels, source)?;
         let total =
             detection.total.clone() + prediction.total.clone() * self.config.prediction_weight;
         Ok(NetLoss {
@@ -279,6 +261,66 @@ impl InteractionTransformerNet {
             detection,
             prediction,
         })
+    }
+
+    /// L_prop + L_refine of the prediction stage alone, on detector `features`
+    /// `[B, C_f, H/s, W/s]` and decoded `detections` (best first per sample, `batch` indexing
+    /// `labels`) computed elsewhere — a frozen detector's cached outputs — with the prediction
+    /// stage run on `source`'s boxes (`detections` is ignored for ground truth).
+    pub fn forward_prediction_train(
+        &self,
+        features: Tensor<4>,
+        detections: Vec<Detection>,
+        labels: &[Vec<ActorLabel>],
+        source: ActorSource,
+    ) -> Result<PredictionLoss, NetError> {
+        let batch = features.dims()[0];
+        check_labels(labels, batch)?;
+        let device = features.device();
+        let boxes = match source {
+            ActorSource::GroundTruth => label_detections(labels, |_, _| true),
+            ActorSource::Detections => self.with_missed_labels(detections, labels),
+        };
+        let actors = ActorBatch::from_detections(&boxes, batch, self.limits(), &device)?;
+        let output = self
+            .predictor
+            .forward(features, &self.feature_grid(), &actors)?;
+        let targets =
+            PredictionTargets::new(&actors, labels, &self.config.prediction_loss, &device)?;
+        Ok(self
+            .config
+            .prediction_loss
+            .loss(&output, &targets, &actors)?)
+    }
+
+    /// This net's trained detector with a fresh prediction stage of another config (and its
+    /// loss), initialised on `device`: the budget-fair ablation trains only the new predictor.
+    pub fn with_predictor(
+        self,
+        predictor: PredictorConfig,
+        prediction_loss: PredictionLossConfig,
+        device: &Device,
+    ) -> Result<Self, NetError> {
+        let config = ModelConfig {
+            predictor,
+            prediction_loss,
+            ..self.config
+        };
+        config.validate()?;
+        Ok(Self {
+            detector: self.detector,
+            predictor: config.predictor.init(device)?,
+            config,
+        })
+    }
+
+    /// The same net with the detector frozen: no gradient reaches its weights and its batch
+    /// norms keep their running statistics, so an optimiser step leaves it bit-identical.
+    pub fn freeze_detector(self) -> Self {
+        Self {
+            detector: self.detector.freeze(),
+            ..self
+        }
     }
 
     /// The detections of each sample, best first, plus the labels none of them found (IoU ≤
@@ -409,6 +451,16 @@ impl InteractionTransformerNet {
             },
         })
     }
+}
+
+fn check_labels(labels: &[Vec<ActorLabel>], batch: usize) -> Result<(), NetError> {
+    if labels.len() != batch {
+        return Err(NetError::LabelBatch {
+            labels: labels.len(),
+            batch,
+        });
+    }
+    Ok(())
 }
 
 /// The labels `keep` accepts, as score-1 detections.

@@ -18,6 +18,7 @@ mod diagnostics;
 mod inbox;
 mod inputs;
 mod markers;
+mod objects;
 mod outputs;
 mod params;
 mod predictor;
@@ -44,6 +45,8 @@ use crate::shutdown::ShutdownSignal;
 
 pub use dds::{context_from_env, create_topic, message_type_name, DdsError};
 pub use diagnostics::NodeCounters;
+pub use objects::{object_uuid, predicted_objects};
+pub use outputs::{model_outputs, ModelOutputs};
 pub use params::{CameraTransport, NodeConfig, NodeSettings};
 pub use predictor::{ActorPredictor, CameraView, PredictError};
 pub use ros_args::{NodeArgs, RosArgsError, DEFAULT_NODE_NAME};

@@ -1,5 +1,7 @@
 //! The node's publishers, and publishing what the worker produced. `~/output/*` exist only
 //! with a model, so a node without one never advertises (let alone publishes) invented outputs.
+//! [`model_outputs`] builds every `~/output/*` message of a frame, for the node and the bag
+//! replay alike.
 
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -7,23 +9,55 @@ use ros2_client::{Node, Publisher, QosProfile};
 use tracing::warn;
 
 use super::dds::{create_topic, DdsError};
+use super::markers::actor_markers;
+use super::objects::predicted_objects;
 use super::ros_args::NodeArgs;
 use super::topics;
 use super::worker::{FrameOutput, Output};
 use crate::ros::msgs::autoware_internal_debug_msgs::Float64Stamped;
+use crate::ros::msgs::autoware_perception_msgs::PredictedObjects;
 use crate::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use crate::ros::msgs::interaction_transformer_msgs::PredictedActors;
 use crate::ros::msgs::visualization_msgs::MarkerArray;
 use crate::ros::msgs::RosMessage;
 
-struct ModelOutputs {
+/// Every `~/output/*` message of one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelOutputs {
+    /// `~/output/actors`.
+    pub actors: PredictedActors,
+    /// `~/output/objects`: the same actors for Autoware (see [`predicted_objects`]).
+    pub objects: PredictedObjects,
+    /// `~/output/markers`.
+    pub markers: MarkerArray,
+}
+
+/// The outputs of one frame's actors (all with the actors' header).
+pub fn model_outputs(actors: PredictedActors) -> ModelOutputs {
+    ModelOutputs {
+        objects: predicted_objects(&actors),
+        markers: actor_markers(&actors),
+        actors,
+    }
+}
+
+struct ModelPublishers {
     actors: Publisher<PredictedActors>,
+    objects: Publisher<PredictedObjects>,
     markers: Publisher<MarkerArray>,
+}
+
+impl ModelPublishers {
+    fn subscription_count(&self, node: &Node) -> usize {
+        self.actors.get_subscription_count(node)
+            + self.objects.get_subscription_count(node)
+            + self.markers.get_subscription_count(node)
+    }
 }
 
 /// The node's publishers.
 pub struct Publishers {
-    model: Option<ModelOutputs>,
+    model: Option<ModelPublishers>,
     processing_time: Publisher<Float64Stamped>,
     pipeline_latency: Publisher<Float64Stamped>,
     diagnostics: Publisher<DiagnosticArray>,
@@ -59,8 +93,9 @@ fn pipeline_latency_ms(output: &FrameOutput) -> f64 {
 impl Publishers {
     pub fn create(node: &mut Node, args: &NodeArgs, with_model: bool) -> Result<Self, DdsError> {
         let model = if with_model {
-            Some(ModelOutputs {
+            Some(ModelPublishers {
                 actors: advertise(node, args, topics::ACTORS, topics::reliable_qos(1))?,
+                objects: advertise(node, args, topics::OBJECTS, topics::reliable_qos(1))?,
                 markers: advertise(node, args, topics::MARKERS, topics::reliable_qos(1))?,
             })
         } else {
@@ -86,9 +121,9 @@ impl Publishers {
 
     /// Whether any model output has a matched subscriber (inference is skipped otherwise).
     pub fn model_outputs_subscribed(&self, node: &Node) -> bool {
-        self.model.as_ref().is_some_and(|m| {
-            m.actors.get_subscription_count(node) + m.markers.get_subscription_count(node) > 0
-        })
+        self.model
+            .as_ref()
+            .is_some_and(|m| m.subscription_count(node) > 0)
     }
 
     /// Publishes one output; a failed write is logged (the next frame tries again).
@@ -106,9 +141,19 @@ impl Publishers {
 
     fn publish_frame(&self, frame: FrameOutput) -> Result<(), String> {
         let latency_ms = pipeline_latency_ms(&frame);
-        if let (Some(model), Some((actors, markers))) = (&self.model, frame.predictions) {
-            model.actors.publish(actors).map_err(|e| e.to_string())?;
-            model.markers.publish(markers).map_err(|e| e.to_string())?;
+        if let (Some(model), Some(outputs)) = (&self.model, frame.predictions) {
+            model
+                .actors
+                .publish(outputs.actors)
+                .map_err(|e| e.to_string())?;
+            model
+                .objects
+                .publish(outputs.objects)
+                .map_err(|e| e.to_string())?;
+            model
+                .markers
+                .publish(outputs.markers)
+                .map_err(|e| e.to_string())?;
         }
         let stamped = |data| Float64Stamped {
             stamp: frame.stamp,

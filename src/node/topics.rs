@@ -10,6 +10,7 @@
 //! | `/tf`                                  | `tf2_msgs/msg/TFMessage`                        | in  | reliable, volatile, keep last 100     |
 //! | `/tf_static`                           | `tf2_msgs/msg/TFMessage`                        | in  | reliable, transient local, keep last 100 |
 //! | `~/output/actors`                      | `interaction_transformer_msgs/msg/PredictedActors` | out | reliable, volatile, keep last 1   |
+//! | `~/output/objects`                     | `autoware_perception_msgs/msg/PredictedObjects` | out | reliable, volatile, keep last 1       |
 //! | `~/output/markers`                     | `visualization_msgs/msg/MarkerArray`            | out | reliable, volatile, keep last 1       |
 //! | `~/debug/processing_time_ms`           | `autoware_internal_debug_msgs/msg/Float64Stamped` | out | reliable, volatile, keep last 1     |
 //! | `~/debug/pipeline_latency_ms`          | `autoware_internal_debug_msgs/msg/Float64Stamped` | out | reliable, volatile, keep last 1     |
@@ -18,7 +19,10 @@
 //! Frames: sweeps arrive in their sensor frame and are motion-compensated into
 //! `sweeps.base_frame` (`base_link`) through TF and `sweeps.fixed_frame` (`map`); outputs are in
 //! `base_link`, stamped with the sweep's stamp. The map arrives in its own frame and is placed
-//! with TF. `~/output/*` are published only with a model (never invented outputs).
+//! with TF. `~/output/*` are published only with a model (never invented outputs), all three
+//! for every frame with the same header; `~/output/objects` carries the actors as Autoware
+//! `PredictedObjects` (mapping: [`super::predicted_objects`]). Inference runs only while at least one of them
+//! has a subscriber.
 //!
 //! A best-effort input matches reliable and best-effort publishers alike; the reliable inputs
 //! (TF, map) need reliable publishers, as `tf2` and map servers are. Transient local: RustDDS
@@ -38,6 +42,7 @@ pub const MAP: &str = "~/input/map";
 pub const TF: &str = "/tf";
 pub const TF_STATIC: &str = "/tf_static";
 pub const ACTORS: &str = "~/output/actors";
+pub const OBJECTS: &str = "~/output/objects";
 pub const MARKERS: &str = "~/output/markers";
 pub const PROCESSING_TIME: &str = "~/debug/processing_time_ms";
 pub const PIPELINE_LATENCY: &str = "~/debug/pipeline_latency_ms";

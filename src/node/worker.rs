@@ -13,7 +13,7 @@ use tracing::{info, warn};
 use super::cameras::{CameraMessage, CameraStore};
 use super::diagnostics::{diagnostic_array, Health, NodeCounters};
 use super::inbox::Inbox;
-use super::markers::actor_markers;
+use super::outputs::{model_outputs, ModelOutputs};
 use super::params::NodeConfig;
 use super::predictor::ActorPredictor;
 use super::rate_limit::RateLimit;
@@ -25,7 +25,6 @@ use crate::ros::msgs::interaction_transformer_msgs::PredictedActors;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::std_msgs::Header;
 use crate::ros::msgs::tf2_msgs::TFMessage;
-use crate::ros::msgs::visualization_msgs::MarkerArray;
 
 /// A TF, map or camera message for the front end, in arrival order.
 #[derive(Debug)]
@@ -61,7 +60,7 @@ pub struct FrameOutput {
     pub received_at: Instant,
     pub source_time_ns: Option<i64>,
     /// With a model only.
-    pub predictions: Option<(PredictedActors, MarkerArray)>,
+    pub predictions: Option<ModelOutputs>,
 }
 
 /// What the worker hands to the DDS side.
@@ -228,15 +227,13 @@ impl Worker {
                 match predictor.predict(&frame, &cameras) {
                     Ok(actors) => {
                         run.counters.predictions += 1;
-                        let actors = PredictedActors {
+                        Some(model_outputs(PredictedActors {
                             header: Header {
                                 stamp,
                                 frame_id: base_frame,
                             },
                             actors,
-                        };
-                        let markers = actor_markers(&actors);
-                        Some((actors, markers))
+                        }))
                     }
                     Err(e) => {
                         run.counters.prediction_errors += 1;

@@ -1,8 +1,9 @@
 //! Training examples from the simulator: each [`TrainingSample`] goes through the same
 //! [`Frontend`] the node runs (its `/tf_static`, `/tf`, `/map` and sweeps, in that order), and
-//! its ground truth (in `map`) is moved into `base_link` at the sample's stamp. Labels with no
-//! LiDAR return are dropped, as the paper does, and so are labels centred outside the BEV grid
-//! (the detector cannot see them).
+//! its ground truth (in `map`) is moved into `base_link` at the sample's stamp
+//! ([`ground_truth_in_base`], which evaluation scores against). Training labels leave out actors with
+//! no LiDAR return, as the paper does, and those centred outside the BEV grid (the detector
+//! cannot see them).
 
 use std::ops::Range;
 
@@ -11,10 +12,11 @@ use nalgebra::{Isometry3, Point3, Quaternion as NaQuaternion, UnitQuaternion, Ve
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::bev::BevGeometry;
+use crate::bev::{BevGeometry, BevTensor};
 use crate::boxes::BevBox;
 use crate::config::PerceptionConfig;
 use crate::frontend::{Frontend, FrontendError};
+use crate::metrics::EvalActor;
 use crate::model::labels::{FUTURE_STEPS, FUTURE_STEP_S};
 use crate::model::ActorLabel;
 use crate::ros::msgs::geometry_msgs::Quaternion;
@@ -69,6 +71,15 @@ impl DataError {
     }
 }
 
+/// A sample as the model sees it, with the whole ground truth beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleFrame {
+    /// The front end's tensor of the sample's newest sweep.
+    pub bev: BevTensor,
+    /// Every labelled actor, in `base_link` of the sample's stamp ([`ground_truth_in_base`]).
+    pub ground_truth: Vec<EvalActor>,
+}
+
 /// One model input and its labels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Example {
@@ -97,8 +108,8 @@ impl ExampleBuilder {
         &self.perception
     }
 
-    /// The BEV tensor of the sample's newest sweep and its labels.
-    pub fn example(&self, sample: &TrainingSample) -> Result<Example, DataError> {
+    /// The BEV tensor of the sample's newest sweep and every labelled actor in `base_link`.
+    pub fn frame(&self, sample: &TrainingSample) -> Result<SampleFrame, DataError> {
         let mut frontend =
             Frontend::new(self.perception.clone()).map_err(|e| DataError::Config(e.to_string()))?;
         let mut tf = TfBuffer::new(TfConfig::default());
@@ -115,7 +126,7 @@ impl ExampleBuilder {
         for sweep in earlier {
             frontend.on_point_cloud(sweep)?;
         }
-        let bev = frontend.on_point_cloud(last)?.tensor.data.clone();
+        let bev = frontend.on_point_cloud(last)?.tensor.clone();
         let (fixed, base) = (
             &self.perception.sweeps.fixed_frame,
             &self.perception.sweeps.base_frame,
@@ -127,13 +138,18 @@ impl ExampleBuilder {
                     base: base.clone(),
                     source: Box::new(source),
                 })?;
-        let labels = labels_in_base(
-            &sample.labels,
-            &map_from_base.inverse(),
-            sample.stamp_ns,
-            &self.perception.bev.grid,
-        )?;
-        Ok(Example { bev, labels })
+        let ground_truth =
+            ground_truth_in_base(&sample.labels, &map_from_base.inverse(), sample.stamp_ns)?;
+        Ok(SampleFrame { bev, ground_truth })
+    }
+
+    /// The BEV tensor of the sample's newest sweep and its labels.
+    pub fn example(&self, sample: &TrainingSample) -> Result<Example, DataError> {
+        let frame = self.frame(sample)?;
+        Ok(Example {
+            bev: frame.bev.data,
+            labels: training_labels(frame.ground_truth, &self.perception.bev.grid),
+        })
     }
 
     /// `frames_per_scene` examples from each seed of `seeds` (scenario `template` with the seed
@@ -147,15 +163,8 @@ impl ExampleBuilder {
         let scenes: Vec<Result<Vec<Example>, DataError>> = seeds
             .into_par_iter()
             .map(|seed| {
-                let config = SimConfig {
-                    seed,
-                    ..template.clone()
-                };
-                let sim_error = |source| DataError::sim(seed, source);
-                let samples = TrainingSamples::new(config, false).map_err(sim_error)?;
-                samples
-                    .take(frames_per_scene)
-                    .map(|sample| self.example(&sample.map_err(sim_error)?))
+                scene_samples(template, seed, frames_per_scene)?
+                    .map(|sample| self.example(&sample?))
                     .collect()
             })
             .collect();
@@ -165,6 +174,23 @@ impl ExampleBuilder {
         }
         Ok(examples)
     }
+}
+
+/// The first `frames` samples of scenario `template` with its seed replaced by `seed`
+/// (without camera frames: the model reads LiDAR and map).
+pub fn scene_samples(
+    template: &SimConfig,
+    seed: u64,
+    frames: usize,
+) -> Result<impl Iterator<Item = Result<TrainingSample, DataError>>, DataError> {
+    let config = SimConfig {
+        seed,
+        ..template.clone()
+    };
+    let samples = TrainingSamples::new(config, false).map_err(|e| DataError::sim(seed, e))?;
+    Ok(samples
+        .take(frames)
+        .map(move |sample| sample.map_err(|e| DataError::sim(seed, e))))
 }
 
 /// Heading about `base_link` z [rad] of the `map` heading `yaw_map_rad`, as seen through
@@ -178,71 +204,92 @@ fn rotation(q: &Quaternion) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(NaQuaternion::new(q.w, q.x, q.y, q.z))
 }
 
+/// Every actor of one frame's ground truth (in `map`) in `base_link` at `stamp_ns`, seen or
+/// not, wherever it is: waypoint k (k = 1..6) is the future state stamped
+/// `stamp_ns + k · 0.5 s`, `None` where there is none. Errors on a non-finite or empty box.
+pub fn ground_truth_in_base(
+    truth: &GroundTruthActors,
+    base_from_map: &Isometry3<f64>,
+    stamp_ns: i64,
+) -> Result<Vec<EvalActor>, DataError> {
+    truth
+        .actors
+        .iter()
+        .map(|actor| {
+            let p = &actor.pose.position;
+            let centre = base_from_map * Point3::new(p.x, p.y, p.z);
+            let bbox = BevBox {
+                x_m: centre.x as f32,
+                y_m: centre.y as f32,
+                length_m: actor.length as f32,
+                width_m: actor.width as f32,
+                yaw_rad: yaw_in_base(base_from_map, &rotation(&actor.pose.orientation)) as f32,
+            };
+            let finite = [
+                bbox.x_m,
+                bbox.y_m,
+                bbox.length_m,
+                bbox.width_m,
+                bbox.yaw_rad,
+            ]
+            .iter()
+            .all(|v| v.is_finite());
+            if !(finite && bbox.length_m > 0.0 && bbox.width_m > 0.0) {
+                return Err(DataError::BadLabel {
+                    track_id: actor.track_id,
+                });
+            }
+            let future = (0..FUTURE_STEPS)
+                .map(|step| {
+                    let wanted_ns = stamp_ns
+                        + ((step + 1) as f64 * f64::from(FUTURE_STEP_S) * 1e9).round() as i64;
+                    let state = actor.future.iter().find(|s| {
+                        s.valid && (s.stamp.as_nanos() - wanted_ns).abs() <= STAMP_TOLERANCE_NS
+                    })?;
+                    let at = base_from_map * Point3::new(state.x, state.y, state.z);
+                    let yaw = yaw_in_base(
+                        base_from_map,
+                        &UnitQuaternion::from_axis_angle(&Vector3::z_axis(), state.yaw),
+                    );
+                    let pose = [at.x as f32, at.y as f32, yaw as f32];
+                    pose.iter().all(|v| v.is_finite()).then_some(pose)
+                })
+                .collect();
+            Ok(EvalActor {
+                bbox,
+                num_lidar_points: actor.num_lidar_points,
+                future,
+            })
+        })
+        .collect()
+}
+
 /// Ground truth of one frame (in `map`) as [`ActorLabel`]s in `base_link` at `stamp_ns`:
-/// actors seen by at least one LiDAR point and centred inside `grid`; waypoint k (k = 1..6)
-/// is the future state stamped `stamp_ns + k · 0.5 s`, invalid where there is none.
+/// [`ground_truth_in_base`], keeping the actors seen by at least one LiDAR point and centred inside
+/// `grid`.
 pub fn labels_in_base(
     truth: &GroundTruthActors,
     base_from_map: &Isometry3<f64>,
     stamp_ns: i64,
     grid: &BevGeometry,
 ) -> Result<Vec<ActorLabel>, DataError> {
-    let mut labels = Vec::new();
-    for actor in truth.actors.iter().filter(|a| a.num_lidar_points > 0) {
-        let p = &actor.pose.position;
-        let centre = base_from_map * Point3::new(p.x, p.y, p.z);
-        let bbox = BevBox {
-            x_m: centre.x as f32,
-            y_m: centre.y as f32,
-            length_m: actor.length as f32,
-            width_m: actor.width as f32,
-            yaw_rad: yaw_in_base(base_from_map, &rotation(&actor.pose.orientation)) as f32,
-        };
-        let finite = [
-            bbox.x_m,
-            bbox.y_m,
-            bbox.length_m,
-            bbox.width_m,
-            bbox.yaw_rad,
-        ]
-        .iter()
-        .all(|v| v.is_finite());
-        if !(finite && bbox.length_m > 0.0 && bbox.width_m > 0.0) {
-            return Err(DataError::BadLabel {
-                track_id: actor.track_id,
-            });
-        }
-        if grid.cell_of(bbox.x_m, bbox.y_m).is_none() {
-            continue;
-        }
-        let mut future = vec![[0.0f32; 3]; FUTURE_STEPS];
-        let mut future_valid = vec![false; FUTURE_STEPS];
-        for step in 0..FUTURE_STEPS {
-            let wanted_ns =
-                stamp_ns + ((step + 1) as f64 * f64::from(FUTURE_STEP_S) * 1e9).round() as i64;
-            let state = actor
-                .future
-                .iter()
-                .find(|s| s.valid && (s.stamp.as_nanos() - wanted_ns).abs() <= STAMP_TOLERANCE_NS);
-            let Some(state) = state else { continue };
-            let at = base_from_map * Point3::new(state.x, state.y, state.z);
-            let yaw = yaw_in_base(
-                base_from_map,
-                &UnitQuaternion::from_axis_angle(&Vector3::z_axis(), state.yaw),
-            );
-            let pose = [at.x as f32, at.y as f32, yaw as f32];
-            if pose.iter().all(|v| v.is_finite()) {
-                future[step] = pose;
-                future_valid[step] = true;
-            }
-        }
-        labels.push(ActorLabel {
-            bbox,
-            future,
-            future_valid,
-        });
-    }
-    Ok(labels)
+    Ok(training_labels(
+        ground_truth_in_base(truth, base_from_map, stamp_ns)?,
+        grid,
+    ))
+}
+
+/// The actors training learns from: seen by the LiDAR and centred inside `grid`.
+fn training_labels(actors: Vec<EvalActor>, grid: &BevGeometry) -> Vec<ActorLabel> {
+    actors
+        .into_iter()
+        .filter(|a| a.num_lidar_points > 0 && grid.cell_of(a.bbox.x_m, a.bbox.y_m).is_some())
+        .map(|a| ActorLabel {
+            bbox: a.bbox,
+            future_valid: a.future.iter().map(Option::is_some).collect(),
+            future: a.future.iter().map(|w| w.unwrap_or([0.0; 3])).collect(),
+        })
+        .collect()
 }
 
 /// A batch on the device: `bev` `[B, C, H, W]` and the labels of each sample.
@@ -280,4 +327,61 @@ pub fn stack(
         ),
         labels: examples.iter().map(|e| e.labels.clone()).collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// FNV-1a over every bit of `labels`, so any change in any label shows.
+    fn fingerprint(labels: &[ActorLabel]) -> u64 {
+        let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        let mut eat = |word: u32| {
+            for byte in word.to_le_bytes() {
+                hash = (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for label in labels {
+            let b = label.bbox;
+            for v in [b.x_m, b.y_m, b.length_m, b.width_m, b.yaw_rad] {
+                eat(v.to_bits());
+            }
+            for (pose, valid) in label.future.iter().zip(&label.future_valid) {
+                pose.iter().for_each(|v| eat(v.to_bits()));
+                eat(u32::from(*valid));
+            }
+        }
+        hash
+    }
+
+    /// The labels training saw before ground truth and training labels were split apart
+    /// (recorded from that code on seed 3's first frame). If the simulator's output changes
+    /// on purpose, re-record the values; a change here alone means the labels moved.
+    #[test]
+    fn labels_of_a_simulated_frame_are_unchanged() {
+        let config = SimConfig {
+            seed: 3,
+            warmup_s: 20.0,
+            duration_s: 0.3,
+            ..SimConfig::default()
+        };
+        let sample = TrainingSamples::new(config, false)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap();
+        let builder = ExampleBuilder::new(PerceptionConfig::default()).unwrap();
+        let labels = builder.example(&sample).unwrap().labels;
+        let valid: usize = labels
+            .iter()
+            .map(|l| l.future_valid.iter().filter(|&&v| v).count())
+            .sum();
+        let dropped = sample.labels.actors.len() - labels.len();
+        println!(
+            "{} labels ({dropped} dropped), {valid} valid waypoints",
+            labels.len()
+        );
+        assert_eq!((labels.len(), valid), (9, 54));
+        assert_eq!(fingerprint(&labels), 0xabd6_9f54_0bda_0505);
+    }
 }

@@ -10,9 +10,11 @@
 //! node's front end ([`data`]). Works on any backend: the caller picks the device.
 
 pub mod data;
+mod frozen;
 pub mod params;
 mod validation;
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -20,7 +22,7 @@ use burn::config::Config;
 use burn::grad_clipping::GradientClippingConfig;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
-use burn::tensor::Device;
+use burn::tensor::{Device, Tensor};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -29,8 +31,10 @@ use thiserror::Error;
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
+use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::sim::{SimConfig, Split};
 use data::{stack, DataError, Example, ExampleBuilder};
+pub use frozen::{FrozenDetector, MAX_CACHE_BYTES};
 pub use params::{ModelParams, ModelPreset, TrainParams};
 pub use validation::ValidationReport;
 
@@ -61,16 +65,50 @@ impl TrainConfig {
         Self::from_params(&RosParams::from_file(path, PerceptionConfig::NODE_NAME)?)
     }
 
-    /// The scenario of every training and validation scene, apart from its seed.
-    fn scene_template(&self) -> SimConfig {
+    /// This run's data and perception with another prediction stage and `train` settings: the
+    /// config of a variant trained on this run's frozen detector ([`FrozenDetector`]).
+    pub fn with_prediction_stage(
+        &self,
+        predictor: PredictorConfig,
+        prediction_loss: PredictionLossConfig,
+        train: TrainParams,
+    ) -> Result<Self, TrainError> {
+        let model = ModelConfig {
+            predictor,
+            prediction_loss,
+            ..self.model.clone()
+        };
+        model.validate()?;
+        train.validate()?;
+        Ok(Self::new(model, self.perception.clone(), train))
+    }
+
+    /// Seeds of the training scenes: the first `train_scenes` of [`Split::Train`].
+    fn train_seeds(&self) -> Range<u64> {
+        first_seeds(Split::Train, self.train.train_scenes)
+    }
+
+    /// Seeds of the validation scenes: the first `val_scenes` of [`Split::Val`].
+    fn val_seeds(&self) -> Range<u64> {
+        first_seeds(Split::Val, self.train.val_scenes)
+    }
+
+    /// The scenario of every training, validation and evaluation scene, apart from its seed:
+    /// the training warm-up, then long enough for `frames_per_scene` labelled frames.
+    pub fn scene_template(&self, frames_per_scene: usize) -> SimConfig {
         let sweeps_per_frame = SimConfig::default().label_every_sweeps as f64;
         let frame_s = sweeps_per_frame / SimConfig::default().lidar.rate_hz;
         SimConfig {
             warmup_s: self.train.scene_warmup_s,
-            duration_s: (self.train.frames_per_scene as f64 + 1.0) * frame_s,
+            duration_s: (frames_per_scene as f64 + 1.0) * frame_s,
             ..SimConfig::default()
         }
     }
+}
+
+fn first_seeds(split: Split, count: u64) -> Range<u64> {
+    let seeds = split.seeds();
+    seeds.start..(seeds.start + count).min(seeds.end)
 }
 
 /// Why training stopped.
@@ -139,45 +177,123 @@ pub fn run(
     out_dir: &Path,
     options: RunOptions,
 ) -> Result<TrainSummary, TrainError> {
-    let settings = &config.train;
-    settings.validate()?;
+    config.train.validate()?;
     config.model.validate()?;
     if config.model.bev != config.perception.bev {
         return Err(TrainError::Mismatch(
             "the model was configured for another BEV input than the front end's".into(),
         ));
     }
-    let io = |path: &Path| {
-        let path = path.to_owned();
-        move |source| TrainError::Io { path, source }
-    };
-    std::fs::create_dir_all(out_dir).map_err(io(out_dir))?;
-
     let builder = ExampleBuilder::new(config.perception.clone())?;
-    let template = config.scene_template();
-    let seeds = |split: Split, count: u64| {
-        let start = split.seeds().start;
-        start..(start + count).min(split.seeds().end)
+    let frames = config.train.frames_per_scene;
+    let template = config.scene_template(frames);
+    let data = FrameData {
+        train: builder.examples(&template, config.train_seeds(), frames)?,
+        val: builder.examples(&template, config.val_seeds(), frames)?,
     };
-    let train_set = builder.examples(
-        &template,
-        seeds(Split::Train, settings.train_scenes),
-        settings.frames_per_scene,
-    )?;
-    let val_set = builder.examples(
-        &template,
-        seeds(Split::Val, settings.val_scenes),
-        settings.frames_per_scene,
-    )?;
-    if train_set.is_empty() {
+    let train_device = device.clone().autodiff();
+    train_device.seed(config.train.seed);
+    let model = config.model.init(&train_device)?;
+    train_loop(model, &data, config, device, out_dir, options)
+}
+
+/// Where a step's loss comes from: the whole network on BEV frames ([`FrameData`]), or the
+/// prediction stage alone on a frozen detector's cached outputs ([`frozen`]).
+trait StepData {
+    /// Examples in the training set.
+    fn train_len(&self) -> usize;
+    /// The loss of the training examples `indices` under `model`, on `train_device` (the
+    /// model's, with autodiff).
+    fn step_loss(
+        &self,
+        model: &InteractionTransformerNet,
+        indices: &[usize],
+        source: ActorSource,
+        train_device: &Device,
+    ) -> Result<StepLoss, TrainError>;
+    /// The held-out check of the inference `model` on `device`; `None` without held-out data.
+    fn validate(
+        &self,
+        model: &InteractionTransformerNet,
+        batch_size: usize,
+        device: &Device,
+    ) -> Result<Option<ValidationReport>, TrainError>;
+}
+
+/// The loss a step descends and the parts it reports.
+struct StepLoss {
+    total: Tensor<1>,
+    detection: f32,
+    prediction: f32,
+}
+
+/// Whole frames for end-to-end training.
+struct FrameData {
+    train: Vec<Example>,
+    val: Vec<Example>,
+}
+
+impl StepData for FrameData {
+    fn train_len(&self) -> usize {
+        self.train.len()
+    }
+
+    fn step_loss(
+        &self,
+        model: &InteractionTransformerNet,
+        indices: &[usize],
+        source: ActorSource,
+        train_device: &Device,
+    ) -> Result<StepLoss, TrainError> {
+        let examples: Vec<&Example> = indices.iter().map(|&i| &self.train[i]).collect();
+        let batch = stack(&examples, model.input_shape(), train_device)?;
+        let loss = model.forward_train(batch.bev, &batch.labels, source)?;
+        Ok(StepLoss {
+            detection: scalar(&loss.detection.total),
+            prediction: scalar(&loss.prediction.total),
+            total: loss.total,
+        })
+    }
+
+    fn validate(
+        &self,
+        model: &InteractionTransformerNet,
+        batch_size: usize,
+        device: &Device,
+    ) -> Result<Option<ValidationReport>, TrainError> {
+        if self.val.is_empty() {
+            return Ok(None);
+        }
+        validation::validate(model, &self.val, batch_size, device).map(Some)
+    }
+}
+
+fn scalar(t: &Tensor<1>) -> f32 {
+    t.clone().into_scalar::<f32>()
+}
+
+/// The loop both kinds of run share: Adam from `model` (built on `device` with autodiff; or
+/// the checkpoint in `out_dir` when resuming), `saved` written as `config.json`, a validation
+/// each epoch on `device` and checkpoints.
+fn train_loop(
+    mut model: InteractionTransformerNet,
+    data: &dyn StepData,
+    saved: &TrainConfig,
+    device: &Device,
+    out_dir: &Path,
+    options: RunOptions,
+) -> Result<TrainSummary, TrainError> {
+    let settings = &saved.train;
+    let train_device = device.clone().autodiff();
+    if data.train_len() == 0 {
         return Err(TrainError::Mismatch(
             "the training scenes gave no frame".into(),
         ));
     }
-
-    let train_device = device.clone().autodiff();
-    train_device.seed(settings.seed);
-    let mut model = config.model.init(&train_device)?;
+    std::fs::create_dir_all(out_dir).map_err(|source| TrainError::Io {
+        path: out_dir.to_owned(),
+        source,
+    })?;
     let mut optimizer = AdamConfig::new()
         .with_grad_clipping(Some(GradientClippingConfig::Norm(settings.grad_clip_norm)))
         .init();
@@ -186,10 +302,12 @@ pub fn run(
         (model, optimizer, start_step) = load_checkpoint(model, optimizer, out_dir)?;
     }
     let config_path = out_dir.join("config.json");
-    config.save(&config_path).map_err(io(&config_path))?;
+    saved.save(&config_path).map_err(|source| TrainError::Io {
+        path: config_path,
+        source,
+    })?;
 
-    let shape = model.input_shape();
-    let batches_per_epoch = train_set.len().div_ceil(settings.batch_size);
+    let batches_per_epoch = data.train_len().div_ceil(settings.batch_size);
     let bar = progress_bar(options.progress, settings.steps, start_step);
     let end_step = options
         .max_steps
@@ -201,21 +319,19 @@ pub fn run(
     };
     let started = Instant::now();
     for step in start_step..end_step {
-        let examples = batch_examples(&train_set, settings, step, batches_per_epoch);
-        let batch = stack(&examples, shape, &train_device)?;
+        let indices = batch_indices(data.train_len(), settings, step, batches_per_epoch);
         let source = if step < settings.ground_truth_actor_steps {
             ActorSource::GroundTruth
         } else {
             ActorSource::Detections
         };
-        let loss = model.forward_train(batch.bev, &batch.labels, source)?;
-        let scalar = |t: &burn::tensor::Tensor<1>| t.clone().into_scalar::<f32>();
+        let loss = data.step_loss(&model, &indices, source, &train_device)?;
         let record = StepRecord {
             step,
             learning_rate: settings.learning_rate_at(step),
             total: scalar(&loss.total),
-            detection: scalar(&loss.detection.total),
-            prediction: scalar(&loss.prediction.total),
+            detection: loss.detection,
+            prediction: loss.prediction,
         };
         if !record.total.is_finite() {
             return Err(TrainError::NonFiniteLoss {
@@ -237,17 +353,17 @@ pub fn run(
             done / started.elapsed().as_secs_f64()
         ));
         bar.inc(1);
-        if (step + 1).is_multiple_of(batches_per_epoch) && !val_set.is_empty() {
-            let report =
-                validation::validate(&model.valid(), &val_set, settings.batch_size, device)?;
-            let line = format!("step {}: {report}", step + 1);
-            // A hidden bar (no terminal) drops `println`; the report still belongs in the log.
-            if bar.is_hidden() {
-                eprintln!("{line}");
-            } else {
-                bar.println(line);
+        if (step + 1).is_multiple_of(batches_per_epoch) {
+            if let Some(report) = data.validate(&model.valid(), settings.batch_size, device)? {
+                let line = format!("step {}: {report}", step + 1);
+                // A hidden bar (no terminal) drops `println`; the report still belongs in the log.
+                if bar.is_hidden() {
+                    eprintln!("{line}");
+                } else {
+                    bar.println(line);
+                }
+                summary.validations.push(report);
             }
-            summary.validations.push(report);
         }
         if (step + 1).is_multiple_of(settings.checkpoint_every) || step + 1 == end_step {
             save_checkpoint(&model, &optimizer, step + 1, out_dir)?;
@@ -257,25 +373,23 @@ pub fn run(
     Ok(summary)
 }
 
-/// The examples of `step`: epoch `step / batches_per_epoch` visits every example once in an
-/// order drawn from (seed, epoch), so any step's batch is known without replaying the run.
-fn batch_examples<'a>(
-    examples: &'a [Example],
+/// The example indices of `step` among `len`: epoch `step / batches_per_epoch` visits every
+/// example once in an order drawn from (seed, epoch), so any step's batch is known without
+/// replaying the run.
+fn batch_indices(
+    len: usize,
     settings: &TrainParams,
     step: usize,
     batches_per_epoch: usize,
-) -> Vec<&'a Example> {
+) -> Vec<usize> {
     let epoch = (step / batches_per_epoch) as u64;
-    let mut order: Vec<usize> = (0..examples.len()).collect();
+    let mut order: Vec<usize> = (0..len).collect();
     let mut rng = rand::rngs::StdRng::seed_from_u64(
         settings.seed ^ epoch.wrapping_mul(0x9E37_79B9_7F4A_7C15),
     );
     order.shuffle(&mut rng);
     let first = (step % batches_per_epoch) * settings.batch_size;
-    order[first..(first + settings.batch_size).min(order.len())]
-        .iter()
-        .map(|&i| &examples[i])
-        .collect()
+    order[first..(first + settings.batch_size).min(len)].to_vec()
 }
 
 fn progress_bar(visible: bool, steps: usize, start: usize) -> ProgressBar {
@@ -325,23 +439,37 @@ fn save_checkpoint(
     })
 }
 
-fn load_checkpoint(
-    model: InteractionTransformerNet,
-    optimizer: ModuleOptimizer,
-    out_dir: &Path,
-) -> Result<(InteractionTransformerNet, ModuleOptimizer, usize), TrainError> {
+/// The step a run in `out_dir` would resume at, `None` when it holds no checkpoint.
+pub fn checkpoint_step(out_dir: &Path) -> Result<Option<usize>, TrainError> {
     let state_path = out_dir.join("state.json");
     let io = |source| TrainError::Io {
         path: state_path.clone(),
         source,
     };
-    let size = std::fs::metadata(&state_path).map_err(io)?.len();
+    let size = match std::fs::metadata(&state_path) {
+        Ok(meta) => meta.len(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(io(e)),
+    };
     if size > MAX_STATE_BYTES {
         return Err(checkpoint_error(&state_path, format!("{size} bytes")));
     }
     let text = std::fs::read_to_string(&state_path).map_err(io)?;
     let state: CheckpointState =
         serde_json::from_str(&text).map_err(|e| checkpoint_error(&state_path, e))?;
+    Ok(Some(state.next_step))
+}
+
+fn load_checkpoint(
+    model: InteractionTransformerNet,
+    optimizer: ModuleOptimizer,
+    out_dir: &Path,
+) -> Result<(InteractionTransformerNet, ModuleOptimizer, usize), TrainError> {
+    let state_path = out_dir.join("state.json");
+    let next_step = checkpoint_step(out_dir)?.ok_or_else(|| TrainError::Io {
+        path: state_path,
+        source: std::io::ErrorKind::NotFound.into(),
+    })?;
     let model_path = out_dir.join("model.bpk");
     let model = model
         .try_load_file(&model_path)
@@ -349,5 +477,5 @@ fn load_checkpoint(
     let optimizer_path = out_dir.join("optimizer.bpk");
     let record = OptimizerRecord::load(&optimizer_path)
         .map_err(|e| checkpoint_error(&optimizer_path, format!("{e:?}")))?;
-    Ok((model, optimizer.load_record(record), state.next_step))
+    Ok((model, optimizer.load_record(record), next_step))
 }

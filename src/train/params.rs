@@ -93,7 +93,7 @@ impl Default for TrainParams {
             final_lr_fraction: 0.05,
             grad_clip_norm: 10.0,
             seed: 0,
-            train_scenes: 32,
+            train_scenes: 64,
             val_scenes: 2,
             frames_per_scene: 4,
             scene_warmup_s: 20.0,

@@ -7,8 +7,10 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::node::{
-    context_from_env, create_topic, run_node_with, NodeArgs, NodeCounters, NodeError, NodeSettings,
+    context_from_env, create_topic, run_node_with, ActorPredictor, NodeArgs, NodeCounters,
+    NodeError, NodeSettings,
 };
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::geometry_msgs::{Transform, TransformStamped};
@@ -33,8 +35,25 @@ pub struct RunningNode {
     thread: JoinHandle<Result<NodeCounters, NodeError>>,
 }
 
+/// The committed weights, as `itx node` loads them by default.
+pub fn committed_model() -> TrainedModel {
+    TrainedModel::load(Path::new(&repo("weights/compact")), &default_device())
+        .expect("load the committed weights")
+}
+
 impl RunningNode {
+    /// Without a model: the front end, the debug topics and `/diagnostics`.
     pub fn start(extra: &[&str]) -> Self {
+        Self::start_with(extra, None)
+    }
+
+    /// The node running `model`, its front end configured with the BEV input the weights were
+    /// trained on (as `itx node` requires).
+    pub fn start_with_model(extra: &[&str], model: TrainedModel) -> Self {
+        Self::start_with(extra, Some(model))
+    }
+
+    fn start_with(extra: &[&str], model: Option<TrainedModel>) -> Self {
         let perception = format!(
             "node.perception_params:={}",
             repo("params/compact.param.yaml")
@@ -42,11 +61,17 @@ impl RunningNode {
         let mut line = vec!["--ros-args", "-p", perception.as_str()];
         line.extend_from_slice(extra);
         let args = NodeArgs::parse(line).expect("valid ROS arguments");
-        let settings = NodeSettings::load(&args).expect("valid parameters");
+        let mut settings = NodeSettings::load(&args).expect("valid parameters");
+        if let Some(model) = &model {
+            settings.perception = model.config().perception.clone();
+        }
+        let predictor = model.map(|m| Box::new(m) as Box<dyn ActorPredictor>);
         let stop = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&stop);
         let thread = std::thread::spawn(move || {
-            run_node_with(&args, settings, None, move || flag.load(Ordering::SeqCst))
+            run_node_with(&args, settings, predictor, move || {
+                flag.load(Ordering::SeqCst)
+            })
         });
         Self { stop, thread }
     }

@@ -1,7 +1,7 @@
 //! Interoperation with Cyclone DDS (its Python binding, types generated from our `.msg` files by
 //! `tests/py/gen_idl.py`): a Cyclone publisher's latched map and `/tf_static` reach a node
-//! started later, its TF and PointCloud2 drive the node, and a Cyclone subscriber receives the
-//! node's debug topic and `/diagnostics`.
+//! started later, its TF and PointCloud2 drive the node (with the committed weights), and a
+//! Cyclone subscriber receives the node's predictions, its debug topic and `/diagnostics`.
 
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Stdio};
@@ -9,7 +9,7 @@ use std::process::{Command, Stdio};
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 
-use crate::fixtures::{repo, RunningNode};
+use crate::fixtures::{committed_model, repo, RunningNode};
 use crate::netns::netns_test;
 use crate::support::python;
 
@@ -27,12 +27,15 @@ netns_test!(cyclone_peer_drives_the_node_and_reads_its_outputs, domain 44, {
     let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
     assert_eq!(lines.next().unwrap().unwrap(), "latched");
 
-    let node = RunningNode::start(&[
+    let node = RunningNode::start_with_model(
+        &[
         "-r",
         "~/input/map:=/hd_map",
         "-r",
         "~/input/pointcloud:=/lidar_cyclone",
-    ]);
+        ],
+        committed_model(),
+    );
     writeln!(peer.stdin.take().unwrap(), "go").unwrap();
     let report = lines.next().expect("the peer's report").unwrap();
     assert!(peer.wait().unwrap().success());
@@ -49,6 +52,8 @@ netns_test!(cyclone_peer_drives_the_node_and_reads_its_outputs, domain 44, {
         })
         .collect();
     assert_eq!(report["stamps"].as_array().unwrap(), &sent, "{report} {counters:?}");
+    assert_eq!(report["actor_stamps"].as_array().unwrap(), &sent, "{report} {counters:?}");
+    assert_eq!(counters.predictions, SWEEPS as u64, "{counters:?}");
     let diagnostics = &report["diagnostics"];
     assert_eq!(diagnostics["frames_published"], SWEEPS.to_string(), "{report}");
     assert_eq!(diagnostics["sweeps_without_transform"], "0", "{report}");

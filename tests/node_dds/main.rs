@@ -1,6 +1,6 @@
 //! The node and the bag player over real DDS (loopback, in private network namespaces): bag →
 //! player → node → debug topics and `/diagnostics`; faults; late joining of latched topics;
-//! interoperation with Cyclone DDS.
+//! interoperation with Cyclone DDS; a node with a trained model publishing Autoware objects.
 
 mod fixtures;
 mod netns;
@@ -10,4 +10,6 @@ mod support;
 mod faults;
 mod interop;
 mod late_join;
+mod model_outputs;
+mod objects;
 mod player_to_node;

@@ -64,15 +64,21 @@ def main():
     for package_dir in sorted(idl_dir.iterdir()):
         for typename, (consts, fields) in msg_types(package_dir / "msg", package_dir.name).items():
             if typename not in jazzy.fielddefs:
-                continue  # grid_map_msgs is not part of rosbags' store
+                continue  # grid_map_msgs and Autoware's are not part of rosbags' store
             probe = get_typestore(Stores.EMPTY)
             probe.register({typename: (consts, fields)})
             compared += 1
             if field_signature(probe, typename) != field_signature(jazzy, typename):
                 mismatches.append(typename)
 
+    # Packages rosbags does not ship (grid_map_msgs, Autoware's, possibly unique_identifier_msgs)
+    # are registered from our .msg texts, dependencies first: register() resolves them at once.
     store = get_typestore(Stores.ROS2_JAZZY)
-    store.register(msg_types(idl_dir / "grid_map_msgs" / "msg", "grid_map_msgs"))
+    for package in ("unique_identifier_msgs", "grid_map_msgs", "autoware_perception_msgs"):
+        missing = {name: definition
+                   for name, definition in msg_types(idl_dir / package / "msg", package).items()
+                   if name not in store.fielddefs}
+        store.register(missing)
     store.register(msg_types(ours_dir, "interaction_transformer_msgs"))
     results = []
     for case in cases:

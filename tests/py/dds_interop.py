@@ -4,8 +4,9 @@ Usage: dds_interop.py BAG NODE_FQN SWEEPS
 1. publishes the bag's /tf_static and /map (as /hd_map) latched (reliable, transient local),
    prints `latched` and waits for a line on stdin (the node is started meanwhile: late join);
 2. publishes the bag's /tf and its first SWEEPS point clouds on /lidar_cyclone, while reading
-   the node's ~/debug/processing_time_ms and /diagnostics;
-3. prints one JSON line: the stamps of the debug messages and the newest diagnostics values.
+   the node's ~/debug/processing_time_ms, ~/output/actors and /diagnostics;
+3. prints one JSON line: the stamps of the debug and actors messages, the number of actors and
+   the newest diagnostics values.
 """
 
 import json
@@ -28,6 +29,7 @@ import gen_idl
 TYPES = gen_idl.load([
     "tf2_msgs/msg/TFMessage", "grid_map_msgs/msg/GridMap", "sensor_msgs/msg/PointCloud2",
     "autoware_internal_debug_msgs/msg/Float64Stamped", "diagnostic_msgs/msg/DiagnosticArray",
+    "interaction_transformer_msgs/msg/PredictedActors",
 ])
 
 
@@ -70,6 +72,8 @@ def main():
 
     debug_r = DataReader(dp, Topic(dp, f"rt{node_fqn}/debug/processing_time_ms",
                                    TYPES["autoware_internal_debug_msgs/msg/Float64Stamped"]), qos=reliable)
+    actors_r = DataReader(dp, Topic(dp, f"rt{node_fqn}/output/actors",
+                                    TYPES["interaction_transformer_msgs/msg/PredictedActors"]), qos=reliable)
     diag_r = DataReader(dp, Topic(dp, "rt/diagnostics", TYPES["diagnostic_msgs/msg/DiagnosticArray"]),
                         qos=reliable)
     tf_w = DataWriter(dp, Topic(dp, "rt/tf", tf_t), qos=reliable)
@@ -83,17 +87,23 @@ def main():
         cloud_w.write(c)
         time.sleep(0.3)
 
-    stamps, diagnostics = [], {}
-    deadline = time.time() + 5.0
-    while time.time() < deadline and (len(stamps) < sweeps or diagnostics.get("frames_published") != str(sweeps)):
+    stamps, actor_stamps, actors, diagnostics = [], [], 0, {}
+    deadline = time.time() + 10.0
+    while time.time() < deadline and (len(stamps) < sweeps or len(actor_stamps) < sweeps
+                                      or diagnostics.get("frames_published") != str(sweeps)):
         for s in debug_r.take(N=100):
             if not isinstance(s, InvalidSample):
                 stamps.append([s.stamp.sec, s.stamp.nanosec])
+        for s in actors_r.take(N=100):
+            if not isinstance(s, InvalidSample):
+                actor_stamps.append([s.header.stamp.sec, s.header.stamp.nanosec])
+                actors += len(s.actors)
         for s in diag_r.take(N=100):
             if not isinstance(s, InvalidSample):
                 diagnostics = {kv.key: kv.value for kv in s.status[0].values}
         time.sleep(0.05)
-    print(json.dumps({"stamps": stamps, "diagnostics": diagnostics}), flush=True)
+    print(json.dumps({"stamps": stamps, "actor_stamps": actor_stamps, "actors": actors,
+                      "diagnostics": diagnostics}), flush=True)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)] // each test binary uses its own subset
 
+pub mod tiny;
+
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::Command;

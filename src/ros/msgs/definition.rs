@@ -75,6 +75,34 @@ const DEFINITIONS: &[(&str, &str)] = &[
         include_str!("idl/geometry_msgs/msg/TransformStamped.msg"),
     ),
     (
+        "geometry_msgs/msg/Point32",
+        include_str!("idl/geometry_msgs/msg/Point32.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Polygon",
+        include_str!("idl/geometry_msgs/msg/Polygon.msg"),
+    ),
+    (
+        "geometry_msgs/msg/PoseWithCovariance",
+        include_str!("idl/geometry_msgs/msg/PoseWithCovariance.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Twist",
+        include_str!("idl/geometry_msgs/msg/Twist.msg"),
+    ),
+    (
+        "geometry_msgs/msg/TwistWithCovariance",
+        include_str!("idl/geometry_msgs/msg/TwistWithCovariance.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Accel",
+        include_str!("idl/geometry_msgs/msg/Accel.msg"),
+    ),
+    (
+        "geometry_msgs/msg/AccelWithCovariance",
+        include_str!("idl/geometry_msgs/msg/AccelWithCovariance.msg"),
+    ),
+    (
         "sensor_msgs/msg/PointField",
         include_str!("idl/sensor_msgs/msg/PointField.msg"),
     ),
@@ -181,6 +209,34 @@ const DEFINITIONS: &[(&str, &str)] = &[
     (
         "autoware_internal_debug_msgs/msg/Float64Stamped",
         include_str!("idl/autoware_internal_debug_msgs/msg/Float64Stamped.msg"),
+    ),
+    (
+        "unique_identifier_msgs/msg/UUID",
+        include_str!("idl/unique_identifier_msgs/msg/UUID.msg"),
+    ),
+    (
+        "autoware_perception_msgs/msg/ObjectClassification",
+        include_str!("idl/autoware_perception_msgs/msg/ObjectClassification.msg"),
+    ),
+    (
+        "autoware_perception_msgs/msg/Shape",
+        include_str!("idl/autoware_perception_msgs/msg/Shape.msg"),
+    ),
+    (
+        "autoware_perception_msgs/msg/PredictedPath",
+        include_str!("idl/autoware_perception_msgs/msg/PredictedPath.msg"),
+    ),
+    (
+        "autoware_perception_msgs/msg/PredictedObjectKinematics",
+        include_str!("idl/autoware_perception_msgs/msg/PredictedObjectKinematics.msg"),
+    ),
+    (
+        "autoware_perception_msgs/msg/PredictedObject",
+        include_str!("idl/autoware_perception_msgs/msg/PredictedObject.msg"),
+    ),
+    (
+        "autoware_perception_msgs/msg/PredictedObjects",
+        include_str!("idl/autoware_perception_msgs/msg/PredictedObjects.msg"),
     ),
 ];
 
@@ -413,6 +469,43 @@ mod tests {
             ]
         );
         assert!(text.starts_with("std_msgs/Header header\n"));
+    }
+
+    #[test]
+    fn predicted_objects_schema_names_every_autoware_and_geometry_dependency() {
+        let text = full_definition("autoware_perception_msgs/msg/PredictedObjects").unwrap();
+        let banners: Vec<_> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("MSG: "))
+            .collect();
+        assert_eq!(
+            banners,
+            vec![
+                "std_msgs/Header",
+                "builtin_interfaces/Time",
+                "autoware_perception_msgs/PredictedObject",
+                "unique_identifier_msgs/UUID",
+                "autoware_perception_msgs/ObjectClassification",
+                "autoware_perception_msgs/PredictedObjectKinematics",
+                "geometry_msgs/PoseWithCovariance",
+                "geometry_msgs/Pose",
+                "geometry_msgs/Point",
+                "geometry_msgs/Quaternion",
+                "geometry_msgs/TwistWithCovariance",
+                "geometry_msgs/Twist",
+                "geometry_msgs/Vector3",
+                "geometry_msgs/AccelWithCovariance",
+                "geometry_msgs/Accel",
+                "autoware_perception_msgs/PredictedPath",
+                "builtin_interfaces/Duration",
+                "autoware_perception_msgs/Shape",
+                "geometry_msgs/Polygon",
+                "geometry_msgs/Point32",
+            ]
+        );
+        let kinematics = "autoware_perception_msgs/msg/PredictedObjectKinematics";
+        let spec = parse_msg(kinematics, message_definition(kinematics).unwrap()).unwrap();
+        assert_eq!(spec.fields[3].multiplicity, Multiplicity::Bounded(10));
     }
 
     #[test]

@@ -55,6 +55,87 @@ pub struct Pose {
 }
 ros_message!(Pose, "geometry_msgs/msg/Pose");
 
+/// `geometry_msgs/msg/Point32` [m]: a point with 32-bit coordinates (polygon vertices).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Point32 {
+    pub x: f32,
+    pub y: f32,
+    pub z: f32,
+}
+ros_message!(Point32, "geometry_msgs/msg/Point32");
+
+/// `geometry_msgs/msg/Polygon`: vertices in order, the last joined to the first.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Polygon {
+    pub points: Vec<Point32>,
+}
+ros_message!(Polygon, "geometry_msgs/msg/Polygon");
+
+/// A row-major 6×6 covariance over (x, y, z, rotation about x, about y, about z).
+pub type Covariance6 = [f64; 36];
+
+/// `geometry_msgs/msg/PoseWithCovariance`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseWithCovariance {
+    pub pose: Pose,
+    #[serde(with = "super::fixed_array")]
+    pub covariance: Covariance6,
+}
+ros_message!(PoseWithCovariance, "geometry_msgs/msg/PoseWithCovariance");
+
+/// `geometry_msgs/msg/Twist`: linear [m/s] and angular [rad/s] velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Twist {
+    pub linear: Vector3,
+    pub angular: Vector3,
+}
+ros_message!(Twist, "geometry_msgs/msg/Twist");
+
+/// `geometry_msgs/msg/TwistWithCovariance`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TwistWithCovariance {
+    pub twist: Twist,
+    #[serde(with = "super::fixed_array")]
+    pub covariance: Covariance6,
+}
+ros_message!(TwistWithCovariance, "geometry_msgs/msg/TwistWithCovariance");
+
+/// `geometry_msgs/msg/Accel`: linear [m/s²] and angular [rad/s²] acceleration.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Accel {
+    pub linear: Vector3,
+    pub angular: Vector3,
+}
+ros_message!(Accel, "geometry_msgs/msg/Accel");
+
+/// `geometry_msgs/msg/AccelWithCovariance`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AccelWithCovariance {
+    pub accel: Accel,
+    #[serde(with = "super::fixed_array")]
+    pub covariance: Covariance6,
+}
+ros_message!(AccelWithCovariance, "geometry_msgs/msg/AccelWithCovariance");
+
+/// The IDL defaults: zero values and an all-zero covariance.
+macro_rules! default_with_zero_covariance {
+    ($($ty:ident { $field:ident }),*) => {$(
+        impl Default for $ty {
+            fn default() -> Self {
+                Self {
+                    $field: Default::default(),
+                    covariance: [0.0; 36],
+                }
+            }
+        }
+    )*};
+}
+default_with_zero_covariance!(
+    PoseWithCovariance { pose },
+    TwistWithCovariance { twist },
+    AccelWithCovariance { accel }
+);
+
 /// `geometry_msgs/msg/Transform`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Transform {

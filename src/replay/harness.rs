@@ -1,0 +1,476 @@
+//! The bag-replay harness behind `itx replay BAG…`: every bag goes message by message, in
+//! recorded order, through the node's own pipeline — the [`Frontend`], the model behind
+//! [`ActorPredictor`], the output messages of [`model_outputs`] — as fast as the machine goes
+//! and deterministically. What comes out can be recorded to a new bag (with the inputs if
+//! asked), scored against the bag's `/ground_truth/actors` with the [`metrics`] module and
+//! drawn to PNGs; the summary gives frames, per-frame latency and the metrics.
+//!
+//! Each bag starts a fresh front end (bags are separate drives); the recorded outputs carry
+//! the log time of the sweep they answer, so they interleave with the inputs as a live
+//! recording of the node would, minus the processing delay.
+//!
+//! [`metrics`]: crate::metrics
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressStyle};
+use ros2_client::qos::Durability;
+use serde::Serialize;
+use thiserror::Error;
+use tracing::warn;
+
+use super::{pointcloud_topic, replay_bag, ReplayError, ReplaySink};
+use crate::bag::{BagError, BagMessage, BagReader, BagWriter};
+use crate::bev::voxelizer::InvalidConfig;
+use crate::config::PerceptionConfig;
+use crate::evaluation::{frame_eval, ground_truth_in_base};
+use crate::frontend::{BevFrame, Frontend, FrontendCounters};
+use crate::metrics::{EvalActor, EvalConfig, Evaluator, MetricsError, Report};
+use crate::model::bench::Percentiles;
+use crate::node::{model_outputs, ActorPredictor, ModelOutputs, NodeArgs, PredictError};
+use crate::player::topic_qos;
+use crate::render::RenderError;
+use crate::render::{render_frame, FrameOverlay};
+use crate::ros::msgs::builtin_interfaces::Time;
+use crate::ros::msgs::interaction_transformer_msgs::{
+    GroundTruthActors, PredictedActor, PredictedActors,
+};
+use crate::ros::msgs::std_msgs::Header;
+use crate::ros::msgs::RosMessage;
+use crate::shutdown::ShutdownSignal;
+use crate::sim::topics::GROUND_TRUTH;
+
+/// Predicted frames kept while waiting for their ground truth, and ground truth kept while
+/// waiting for its frame: recorders write the two in either order, but close together.
+const MAX_PENDING_FRAMES: usize = 64;
+
+/// What a replay does besides running the model.
+#[derive(Debug, Clone, Default)]
+pub struct HarnessOptions {
+    /// The point-cloud topic that drives frames (default: each bag's first).
+    pub pointcloud_topic: Option<String>,
+    /// Stop each bag after this many frames.
+    pub max_frames: Option<u64>,
+    /// Record the outputs to a new bag directory here.
+    pub record: Option<PathBuf>,
+    /// Record the input messages too.
+    pub record_inputs: bool,
+    /// Score the outputs against the bag's ground truth ([`GROUND_TRUTH`]).
+    pub evaluate: bool,
+    /// Write BEV PNGs here.
+    pub render_dir: Option<PathBuf>,
+    /// Draw every n-th frame (0 is taken as 1).
+    pub render_every: u64,
+    /// Draw a progress bar.
+    pub progress: bool,
+}
+
+/// Why a replay stopped (bad messages only skip a message).
+#[derive(Debug, Error)]
+pub enum HarnessError {
+    #[error("{bag}: {source}")]
+    Replay {
+        bag: PathBuf,
+        source: Box<ReplayError>,
+    },
+    #[error("recording: {0}")]
+    Record(#[from] BagError),
+    #[error(transparent)]
+    FrontEnd(#[from] InvalidConfig),
+    #[error("{path}: {source}")]
+    Render {
+        path: PathBuf,
+        source: image::ImageError,
+    },
+    #[error("drawing: {0}")]
+    Draw(#[from] RenderError),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("metrics: {0}")]
+    Metrics(#[from] MetricsError),
+}
+
+/// What a replay did.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct HarnessSummary {
+    pub bags: usize,
+    pub messages_read: u64,
+    /// BEV frames built (each answered by one set of outputs unless the model failed).
+    pub frames: u64,
+    pub actors_published: u64,
+    pub prediction_errors: u64,
+    /// Per frame, from handing the sweep to the front end to the output messages [ms].
+    pub latency: Option<Percentiles>,
+    /// Summed over the bags.
+    pub counters: FrontendCounters,
+    /// Frames scored against ground truth, and ground-truth messages no frame answered.
+    pub evaluated_frames: u64,
+    pub unmatched_ground_truth: u64,
+    pub report: Option<Report>,
+    pub recorded: Option<PathBuf>,
+    pub rendered: Vec<PathBuf>,
+    pub stopped_early: bool,
+}
+
+/// Replays `bags` through the front end configured by `perception` and `model`.
+pub fn run(
+    bags: &[PathBuf],
+    perception: &PerceptionConfig,
+    model: &mut dyn ActorPredictor,
+    options: &HarnessOptions,
+    shutdown: Option<&ShutdownSignal>,
+) -> Result<HarnessSummary, HarnessError> {
+    let readers = bags
+        .iter()
+        .map(|bag| {
+            BagReader::open(bag).map_err(|e| HarnessError::Replay {
+                bag: bag.clone(),
+                source: Box::new(e.into()),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut sweeps_total = 0;
+    for (reader, bag) in readers.iter().zip(bags) {
+        let topic =
+            pointcloud_topic(reader, options.pointcloud_topic.as_deref()).map_err(|source| {
+                HarnessError::Replay {
+                    bag: bag.clone(),
+                    source: Box::new(source),
+                }
+            })?;
+        let count = reader.topics().iter().find(|t| t.name == topic);
+        let count = count.map_or(0, |t| t.message_count);
+        sweeps_total += options.max_frames.map_or(count, |m| m.min(count));
+    }
+    if let Some(dir) = &options.render_dir {
+        std::fs::create_dir_all(dir).map_err(|source| HarnessError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+    }
+    let mut state = Harness {
+        model,
+        options,
+        perception,
+        outputs_namespace: NodeArgs::default(),
+        recorder: options
+            .record
+            .as_deref()
+            .map(BagWriter::create)
+            .transpose()?,
+        latched_inputs: Vec::new(),
+        latencies_s: Vec::new(),
+        pending_frames: BTreeMap::new(),
+        pending_truth: BTreeMap::new(),
+        evaluator: Evaluator::default(),
+        bar: progress_bar(options.progress, sweeps_total),
+        summary: HarnessSummary {
+            bags: bags.len(),
+            ..HarnessSummary::default()
+        },
+        error: None,
+        bag_index: 0,
+    };
+    for (bag_index, (reader, bag)) in readers.iter().zip(bags).enumerate() {
+        state.bag_index = bag_index;
+        state.latched_inputs = reader
+            .topics()
+            .iter()
+            .filter(|t| topic_qos(t).durability == Durability::TransientLocal)
+            .map(|t| t.name.clone())
+            .collect();
+        let mut frontend = Frontend::new(perception.clone())?;
+        let replay = replay_bag(
+            reader,
+            &mut frontend,
+            options.pointcloud_topic.as_deref(),
+            options.max_frames,
+            shutdown,
+            &mut state,
+        )
+        .map_err(|source| HarnessError::Replay {
+            bag: bag.clone(),
+            source: Box::new(source),
+        })?;
+        if let Some(error) = state.error.take() {
+            return Err(error);
+        }
+        state.summary.messages_read += replay.messages_read;
+        state.summary.counters += replay.counters;
+        state.summary.unmatched_ground_truth += state.pending_truth.len() as u64;
+        state.pending_truth.clear();
+        state.pending_frames.clear();
+        if replay.stopped_early && shutdown.is_some_and(ShutdownSignal::is_requested) {
+            state.summary.stopped_early = true;
+            break;
+        }
+    }
+    state.bar.finish_and_clear();
+    let mut summary = state.summary;
+    summary.latency = Percentiles::of(std::mem::take(&mut state.latencies_s));
+    if options.evaluate {
+        summary.report = Some(state.evaluator.report(&EvalConfig::default())?);
+    }
+    if let Some(recorder) = state.recorder {
+        summary.recorded = Some(recorder.finish()?);
+    }
+    Ok(summary)
+}
+
+/// The replay's state, fed by [`replay_bag`] through [`ReplaySink`].
+struct Harness<'a> {
+    model: &'a mut dyn ActorPredictor,
+    options: &'a HarnessOptions,
+    perception: &'a PerceptionConfig,
+    /// The node's default name, for the recorded topic names.
+    outputs_namespace: NodeArgs,
+    recorder: Option<BagWriter>,
+    /// Input topics recorded as latched.
+    latched_inputs: Vec<String>,
+    latencies_s: Vec<f64>,
+    /// Predicted actors by sweep stamp [ns], waiting for their ground truth.
+    pending_frames: BTreeMap<i64, Vec<PredictedActor>>,
+    /// Ground truth in `base_link` by stamp [ns], waiting for its frame.
+    pending_truth: BTreeMap<i64, Vec<EvalActor>>,
+    evaluator: Evaluator,
+    bar: ProgressBar,
+    summary: HarnessSummary,
+    /// The first error a callback met; the replay of that bag ends with it.
+    error: Option<HarnessError>,
+    bag_index: usize,
+}
+
+impl Harness<'_> {
+    fn predict(&mut self, frame: &BevFrame<'_>) -> Result<ModelOutputs, PredictError> {
+        let actors = self.model.predict(frame, &[])?;
+        Ok(model_outputs(PredictedActors {
+            header: Header {
+                stamp: Time::from_nanos(frame.stamp_ns),
+                frame_id: self.perception.sweeps.base_frame.clone(),
+            },
+            actors,
+        }))
+    }
+
+    fn record<T: RosMessage>(&mut self, name: &str, log_time_ns: i64, message: &T) {
+        let Some(recorder) = self.recorder.as_mut() else {
+            return;
+        };
+        let topic = match self.outputs_namespace.resolve(name) {
+            Ok(topic) => topic,
+            Err(e) => {
+                self.error.get_or_insert(HarnessError::Io {
+                    path: PathBuf::from(name),
+                    source: std::io::Error::other(e.to_string()),
+                });
+                return;
+            }
+        };
+        if let Err(e) = recorder.write(&topic, log_time_ns, message) {
+            self.error.get_or_insert(e.into());
+        }
+    }
+
+    fn render(&mut self, frame: &BevFrame<'_>, actors: &[PredictedActor]) {
+        let Some(dir) = self.options.render_dir.as_deref() else {
+            return;
+        };
+        if !(self.summary.frames - 1).is_multiple_of(self.options.render_every.max(1)) {
+            return;
+        }
+        let truth = self.pending_truth.get(&frame.stamp_ns).map(Vec::as_slice);
+        let overlay = FrameOverlay::new(actors, truth.unwrap_or(&[]));
+        let image = match render_frame(frame.tensor, &self.perception.bev, &overlay) {
+            Ok(image) => image,
+            Err(e) => {
+                self.error.get_or_insert(e.into());
+                return;
+            }
+        };
+        let path = frame_png(dir, self.bag_index, frame.stamp_ns);
+        match image.save(&path) {
+            Ok(()) => self.summary.rendered.push(path),
+            Err(source) => {
+                self.error
+                    .get_or_insert(HarnessError::Render { path, source });
+            }
+        }
+    }
+
+    /// Scores the frame at `stamp_ns` once both its prediction and its ground truth are in.
+    fn try_evaluate(&mut self, stamp_ns: i64) {
+        let (Some(actors), Some(truth)) = (
+            self.pending_frames.get(&stamp_ns),
+            self.pending_truth.get(&stamp_ns),
+        ) else {
+            return;
+        };
+        let frame = frame_eval(actors, truth.clone());
+        self.pending_frames.remove(&stamp_ns);
+        self.pending_truth.remove(&stamp_ns);
+        match self.evaluator.add(frame) {
+            Ok(()) => self.summary.evaluated_frames += 1,
+            Err(e) => {
+                self.error.get_or_insert(e.into());
+            }
+        }
+    }
+
+    fn on_ground_truth(&mut self, frontend: &Frontend, message: &BagMessage) {
+        let truth: GroundTruthActors = match message.decode() {
+            Ok(truth) => truth,
+            Err(e) => {
+                warn!("ground truth skipped: {e}");
+                return;
+            }
+        };
+        let stamp_ns = truth.header.stamp.as_nanos();
+        let sweeps = &self.perception.sweeps;
+        let base_from_truth =
+            frontend
+                .tf()
+                .lookup(&sweeps.base_frame, &truth.header.frame_id, stamp_ns);
+        let actors = match base_from_truth {
+            Ok(base_from_truth) => ground_truth_in_base(&truth, &base_from_truth, stamp_ns),
+            Err(e) => {
+                warn!("ground truth at {stamp_ns} ns skipped: no transform into base_link: {e}");
+                self.summary.unmatched_ground_truth += 1;
+                return;
+            }
+        };
+        match actors {
+            Ok(actors) => {
+                insert_bounded(&mut self.pending_truth, stamp_ns, actors);
+                self.try_evaluate(stamp_ns);
+            }
+            Err(e) => warn!("ground truth at {stamp_ns} ns skipped: {e}"),
+        }
+    }
+}
+
+impl ReplaySink for Harness<'_> {
+    fn frame(&mut self, message: &BagMessage, frame: &BevFrame<'_>, built_in: Duration) {
+        self.summary.frames += 1;
+        self.bar.inc(1);
+        let started = Instant::now();
+        let outputs = match self.predict(frame) {
+            Ok(outputs) => outputs,
+            Err(e) => {
+                self.summary.prediction_errors += 1;
+                warn!("frame at {} ns: {e}", frame.stamp_ns);
+                return;
+            }
+        };
+        self.latencies_s
+            .push((built_in + started.elapsed()).as_secs_f64());
+        self.summary.actors_published += outputs.actors.actors.len() as u64;
+        let log_time_ns = message.log_time_ns;
+        self.record(crate::node::topics::ACTORS, log_time_ns, &outputs.actors);
+        self.record(crate::node::topics::OBJECTS, log_time_ns, &outputs.objects);
+        self.record(crate::node::topics::MARKERS, log_time_ns, &outputs.markers);
+        self.render(frame, &outputs.actors.actors);
+        if self.options.evaluate {
+            insert_bounded(
+                &mut self.pending_frames,
+                frame.stamp_ns,
+                outputs.actors.actors,
+            );
+            self.try_evaluate(frame.stamp_ns);
+        }
+    }
+
+    fn message(&mut self, frontend: &Frontend, message: &BagMessage) {
+        if self.options.record_inputs {
+            if let Some(recorder) = self.recorder.as_mut() {
+                if self.latched_inputs.iter().any(|t| **t == *message.topic) {
+                    recorder.set_latched(&message.topic);
+                }
+                if let Err(e) = recorder.write_raw(
+                    &message.topic,
+                    &message.type_name,
+                    message.log_time_ns,
+                    &message.data,
+                ) {
+                    self.error.get_or_insert(e.into());
+                }
+            }
+        }
+        if self.options.evaluate
+            && *message.topic == *GROUND_TRUTH
+            && *message.type_name == *GroundTruthActors::TYPE_NAME
+        {
+            self.on_ground_truth(frontend, message);
+        }
+    }
+}
+
+/// Inserts, dropping the oldest entries beyond [`MAX_PENDING_FRAMES`].
+fn insert_bounded<T>(map: &mut BTreeMap<i64, T>, stamp_ns: i64, value: T) {
+    map.insert(stamp_ns, value);
+    while map.len() > MAX_PENDING_FRAMES {
+        map.pop_first();
+    }
+}
+
+fn frame_png(dir: &Path, bag_index: usize, stamp_ns: i64) -> PathBuf {
+    dir.join(format!("bag{bag_index}_{stamp_ns}.png"))
+}
+
+fn progress_bar(visible: bool, sweeps: u64) -> ProgressBar {
+    if !visible {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(sweeps);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{bar:30} {pos}/{len} sweeps [{elapsed_precise}<{eta_precise}] {per_sec}",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+impl fmt::Display for HarnessSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "{} bag(s), {} messages, {} frames, {} actors published, {} prediction errors",
+            self.bags,
+            self.messages_read,
+            self.frames,
+            self.actors_published,
+            self.prediction_errors
+        )?;
+        if let Some(p) = self.latency {
+            writeln!(
+                f,
+                "frame latency (front end + model): p50 {:.1} ms, p99 {:.1} ms",
+                p.p50_ms, p.p99_ms
+            )?;
+        }
+        writeln!(f, "{}", self.counters)?;
+        if let Some(path) = &self.recorded {
+            writeln!(f, "recorded {}", path.display())?;
+        }
+        if !self.rendered.is_empty() {
+            writeln!(f, "rendered {} PNG(s)", self.rendered.len())?;
+        }
+        if let Some(report) = &self.report {
+            writeln!(
+                f,
+                "evaluated {} frames ({} ground-truth messages without a frame)",
+                self.evaluated_frames, self.unmatched_ground_truth
+            )?;
+            write!(f, "{report}")?;
+        }
+        if self.stopped_early {
+            writeln!(f, "stopped early (signal)")?;
+        }
+        Ok(())
+    }
+}

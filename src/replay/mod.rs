@@ -1,0 +1,155 @@
+//! Feeding a recorded bag through the [`Frontend`], message by message in log-time order,
+//! deterministically and as fast as the machine goes ([`replay_bag`]), and the harness that
+//! runs the node's model on it and records, scores and draws what comes out ([`harness`]).
+
+pub mod harness;
+
+use std::time::{Duration, Instant};
+
+use tracing::warn;
+
+use crate::bag::{BagError, BagMessage, BagReader};
+use crate::frontend::{BevFrame, Frontend, FrontendCounters};
+use crate::ros::msgs::sensor_msgs::PointCloud2;
+use crate::ros::msgs::RosMessage;
+use crate::shutdown::ShutdownSignal;
+
+/// What a replay did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ReplaySummary {
+    pub messages_read: u64,
+    pub frames: u64,
+    /// The point-cloud topic that drove the frames.
+    pub pointcloud_topic: String,
+    pub counters: FrontendCounters,
+    /// The replay stopped early: a frame limit was reached or SIGINT/SIGTERM arrived.
+    pub stopped_early: bool,
+}
+
+/// Errors that end a replay (bad messages only skip a message).
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    Bag(#[from] BagError),
+    #[error("the bag has no sensor_msgs/msg/PointCloud2 topic")]
+    NoPointCloudTopic,
+    #[error("topic `{topic}` is {actual}, not a point cloud")]
+    NotAPointCloud { topic: String, actual: String },
+}
+
+/// What a replay hands on: every BEV frame, and every message (the ones the front end uses
+/// too, after it has used them).
+pub trait ReplaySink {
+    /// A frame built from the sweep `message` of the driving point-cloud topic, which took
+    /// `built_in` to decode and voxelize.
+    fn frame(&mut self, message: &BagMessage, frame: &BevFrame<'_>, built_in: Duration);
+
+    /// Any message, after the front end has seen it (and after [`ReplaySink::frame`] for a
+    /// sweep); `frontend` gives the TF state as of this message.
+    fn message(&mut self, _frontend: &Frontend, _message: &BagMessage) {}
+}
+
+/// A sink that only wants the frames.
+struct FrameSink<F>(F);
+
+impl<F: FnMut(&BevFrame<'_>)> ReplaySink for FrameSink<F> {
+    fn frame(&mut self, _message: &BagMessage, frame: &BevFrame<'_>, _built_in: Duration) {
+        (self.0)(frame);
+    }
+}
+
+/// The first point-cloud topic of `reader`, or `requested` after checking its type.
+pub fn pointcloud_topic(
+    reader: &BagReader,
+    requested: Option<&str>,
+) -> Result<String, ReplayError> {
+    match requested {
+        Some(name) => {
+            let info = reader.topics().iter().find(|t| t.name == name);
+            match info {
+                Some(t) if t.type_name == PointCloud2::TYPE_NAME => Ok(name.to_owned()),
+                Some(t) => Err(ReplayError::NotAPointCloud {
+                    topic: name.into(),
+                    actual: t.type_name.clone(),
+                }),
+                None => Err(BagError::UnknownTopic(name.into()).into()),
+            }
+        }
+        None => reader
+            .topics()
+            .iter()
+            .find(|t| t.type_name == PointCloud2::TYPE_NAME)
+            .map(|t| t.name.clone())
+            .ok_or(ReplayError::NoPointCloudTopic),
+    }
+}
+
+/// Replays `reader` into `frontend`, handing `sink` every BEV frame built from
+/// `pointcloud_topic` (default: the bag's first PointCloud2 topic), up to `max_frames`, and
+/// every message.
+pub fn replay_bag(
+    reader: &BagReader,
+    frontend: &mut Frontend,
+    pointcloud_topic: Option<&str>,
+    max_frames: Option<u64>,
+    shutdown: Option<&ShutdownSignal>,
+    sink: &mut impl ReplaySink,
+) -> Result<ReplaySummary, ReplayError> {
+    let topic = self::pointcloud_topic(reader, pointcloud_topic)?;
+    let mut summary = ReplaySummary {
+        pointcloud_topic: topic.clone(),
+        ..Default::default()
+    };
+    for message in reader.messages(None) {
+        if shutdown.is_some_and(ShutdownSignal::is_requested)
+            || max_frames.is_some_and(|m| summary.frames >= m)
+        {
+            summary.stopped_early = true;
+            break;
+        }
+        let message = message?;
+        summary.messages_read += 1;
+        let is_sweep = *message.topic == *topic;
+        if !is_sweep && &*message.type_name == PointCloud2::TYPE_NAME {
+            // Another LiDAR: not the one this replay drives.
+            sink.message(frontend, &message);
+            continue;
+        }
+        let started = Instant::now();
+        match frontend.on_cdr(&message.topic, &message.type_name, &message.data) {
+            Ok(Some(frame)) => {
+                summary.frames += 1;
+                sink.frame(&message, &frame, started.elapsed());
+            }
+            Ok(None) => {}
+            Err(e) => warn!(
+                topic = &*message.topic,
+                log_time_ns = message.log_time_ns,
+                "skipped: {e}"
+            ),
+        }
+        sink.message(frontend, &message);
+    }
+    summary.counters = frontend.counters();
+    Ok(summary)
+}
+
+/// [`replay_bag`] for a caller that only wants the frames.
+pub fn replay_frames(
+    reader: &BagReader,
+    frontend: &mut Frontend,
+    pointcloud_topic: Option<&str>,
+    max_frames: Option<u64>,
+    shutdown: Option<&ShutdownSignal>,
+    on_frame: impl FnMut(&BevFrame<'_>),
+) -> Result<ReplaySummary, ReplayError> {
+    let mut sink = FrameSink(on_frame);
+    replay_bag(
+        reader,
+        frontend,
+        pointcloud_topic,
+        max_frames,
+        shutdown,
+        &mut sink,
+    )
+}

@@ -1,0 +1,344 @@
+//! The ablation protocol on tiny configs (Flex CPU backend): a base model trained with
+//! `train::run`, its detector frozen and cached, every variant of the paper's tables trained a
+//! step on it, checkpoints resumed, and the folders loaded like any model.
+
+mod support;
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor, TensorData};
+use interaction_transformer::ablation::{
+    self, AblationError, AblationOptions, PaperTable, Variant,
+};
+use interaction_transformer::inference::TrainedModel;
+use interaction_transformer::model::network::{ActorSource, InteractionTransformerNet};
+use interaction_transformer::model::prediction::PredictorConfig;
+use interaction_transformer::sim::SimConfig;
+use interaction_transformer::train::data::{stack, Example, ExampleBuilder};
+use interaction_transformer::train::{
+    self, checkpoint_step, FrozenDetector, RunOptions, TrainConfig, TrainParams,
+};
+use support::tiny::{tiny_model, tiny_perception};
+
+/// Base settings: 4 steps, ground-truth boxes for the first 2, two one-frame scenes.
+fn tiny_train() -> TrainParams {
+    TrainParams {
+        steps: 4,
+        batch_size: 2,
+        learning_rate: 3e-3,
+        warmup_steps: 2,
+        train_scenes: 2,
+        val_scenes: 1,
+        frames_per_scene: 1,
+        scene_warmup_s: 2.0,
+        ground_truth_actor_steps: 2,
+        checkpoint_every: 2,
+        ..TrainParams::default()
+    }
+}
+
+/// A base model trained end to end for a few steps into `dir`, loaded back.
+fn trained_base(dir: &Path) -> TrainedModel {
+    let perception = tiny_perception();
+    let config = TrainConfig::new(tiny_model(perception.bev.clone()), perception, tiny_train());
+    train::run(&config, &Device::flex(), dir, RunOptions::default()).unwrap();
+    TrainedModel::load(dir, &Device::flex()).unwrap()
+}
+
+fn example() -> Example {
+    let scene = SimConfig {
+        warmup_s: 2.0,
+        duration_s: 0.3,
+        ..SimConfig::default()
+    };
+    let builder = ExampleBuilder::new(tiny_perception()).unwrap();
+    builder.examples(&scene, 0..1, 1).unwrap().remove(0)
+}
+
+/// Feature map and head of `net` on `example`, as raw bits.
+fn detector_bits(net: &InteractionTransformerNet, example: &Example) -> Vec<u32> {
+    let device = Device::flex();
+    let batch = stack(&[example], net.input_shape(), &device).unwrap();
+    let (output, _) = net.detect(batch.bev).unwrap();
+    let mut bits = Vec::new();
+    for t in [output.features, output.head] {
+        let values: Vec<f32> = t.into_data().try_into_vec().unwrap();
+        bits.extend(values.iter().map(|v| v.to_bits()));
+    }
+    bits
+}
+
+fn frozen_settings(base: &TrainedModel, steps: usize) -> TrainParams {
+    ablation::settings(&base.config().train, steps)
+}
+
+#[test]
+fn a_frozen_detector_stays_bit_identical_through_end_to_end_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = trained_base(dir.path());
+    let example = example();
+    let before = detector_bits(base.net(), &example);
+    let train_device = Device::flex().autodiff();
+    let variant = Variant::find("two_stage").unwrap();
+    let config = &base.config().model;
+
+    // The whole L_total (detection term included) backpropagated for three Adam steps: only
+    // the freeze keeps the detector (weights and batch-norm statistics) where it was.
+    let steps = |freeze: bool| {
+        let mut net = base
+            .net()
+            .clone()
+            .fork(&train_device)
+            .with_predictor(
+                variant.predictor(&config.predictor),
+                variant.prediction_loss(&config.prediction_loss),
+                &train_device,
+            )
+            .unwrap();
+        if freeze {
+            net = net.freeze_detector();
+        }
+        let mut optimizer = AdamConfig::new().init();
+        let batch = stack(&[&example], net.input_shape(), &train_device).unwrap();
+        let mut losses = Vec::new();
+        for _ in 0..3 {
+            let loss = net
+                .forward_train(batch.bev.clone(), &batch.labels, ActorSource::GroundTruth)
+                .unwrap();
+            losses.push(loss.prediction.total.clone().into_scalar::<f32>());
+            let grads = GradientsParams::from_grads(loss.total.backward(), &net);
+            net = optimizer.step(1e-2, net, grads);
+        }
+        (net.valid(), losses)
+    };
+    let (frozen, losses) = steps(true);
+    assert_eq!(detector_bits(&frozen, &example), before);
+    assert_ne!(
+        losses[0], losses[2],
+        "the new predictor trained: {losses:?}"
+    );
+    let (unfrozen, _) = steps(false);
+    assert_ne!(
+        detector_bits(&unfrozen, &example),
+        before,
+        "without the freeze the same steps move the detector"
+    );
+}
+
+#[test]
+fn every_variant_builds_and_trains_a_step_on_the_frozen_detector_and_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = trained_base(&dir.path().join("base"));
+    let example = example();
+    let frozen = FrozenDetector::new(&base, frozen_settings(&base, 4)).unwrap();
+    // 3 examples of 16 × 8 × 8 features.
+    assert_eq!(frozen.cache_bytes(), 3 * 16 * 8 * 8 * 4);
+    let one_step = RunOptions {
+        max_steps: Some(1),
+        ..RunOptions::default()
+    };
+    let model = &base.config().model;
+    let mut predictors = Vec::new();
+    for variant in ablation::VARIANTS {
+        let folder = dir.path().join(variant.name);
+        let predictor = variant.predictor(&model.predictor);
+        predictor.validate().unwrap();
+        let summary = frozen
+            .train(
+                predictor.clone(),
+                variant.prediction_loss(&model.prediction_loss),
+                &folder,
+                one_step,
+            )
+            .unwrap_or_else(|e| panic!("{}: {e}", variant.name));
+        assert_eq!(summary.steps.len(), 1, "{}", variant.name);
+        assert!(summary.steps[0].prediction.is_finite() && summary.steps[0].prediction > 0.0);
+        assert_eq!(checkpoint_step(&folder).unwrap(), Some(1));
+
+        let loaded = TrainedModel::load(&folder, &Device::flex()).unwrap();
+        let saved = &loaded.config().model;
+        assert_eq!(format!("{:?}", saved.predictor), format!("{predictor:?}"));
+        assert_eq!(saved.prediction_loss.collision_loss, variant.collision_loss);
+        assert_eq!(saved.detector.bev, model.detector.bev);
+        assert_eq!(loaded.config().train, *frozen.settings());
+        assert_eq!(
+            detector_bits(loaded.net(), &example),
+            detector_bits(base.net(), &example),
+            "{}: detector changed",
+            variant.name
+        );
+        predictors.push(format!("{predictor:?}|{}", variant.collision_loss));
+    }
+    predictors.sort();
+    predictors.dedup();
+    assert_eq!(
+        predictors.len(),
+        ablation::VARIANTS.len(),
+        "two variants train the same thing"
+    );
+}
+
+#[test]
+fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = trained_base(&dir.path().join("base"));
+    let out = dir.path().join("ablation");
+    let variant = Variant::find("transformer_recurrent_refine").unwrap();
+    let model = &base.config().model;
+    let frozen = FrozenDetector::new(&base, frozen_settings(&base, 4)).unwrap();
+    let train = |folder: &Path, options| {
+        frozen
+            .train(
+                variant.predictor(&model.predictor),
+                variant.prediction_loss(&model.prediction_loss),
+                folder,
+                options,
+            )
+            .unwrap()
+    };
+    let straight = train(&dir.path().join("straight"), RunOptions::default());
+    assert_eq!(straight.next_step, 4);
+
+    // Interrupted after the checkpoint at step 2.
+    let folder = out.join(variant.name);
+    let part = train(
+        &folder,
+        RunOptions {
+            max_steps: Some(2),
+            ..RunOptions::default()
+        },
+    );
+    let rest = train(
+        &folder,
+        RunOptions {
+            resume: true,
+            ..RunOptions::default()
+        },
+    );
+    assert_eq!(rest.steps.first().map(|s| s.step), Some(2));
+    let resumed: Vec<f32> = part
+        .steps
+        .iter()
+        .chain(&rest.steps)
+        .map(|s| s.total)
+        .collect();
+    let whole: Vec<f32> = straight.steps.iter().map(|s| s.total).collect();
+    for (a, b) in resumed.iter().zip(&whole) {
+        assert!(
+            (a - b).abs() <= 1e-4 * b.abs().max(1.0),
+            "{resumed:?} vs {whole:?}"
+        );
+    }
+    assert!((whole[3] - whole[0]).abs() > 1e-4, "{whole:?}");
+
+    // `ablation::run` resumes a partial folder and skips a finished one.
+    let partial = out.join("transformer");
+    let transformer = Variant::find("transformer").unwrap();
+    frozen
+        .train(
+            transformer.predictor(&model.predictor),
+            transformer.prediction_loss(&model.prediction_loss),
+            &partial,
+            RunOptions {
+                max_steps: Some(2),
+                ..RunOptions::default()
+            },
+        )
+        .unwrap();
+    let options = |only: &str| AblationOptions {
+        steps: 4,
+        only: Some(only.into()),
+        progress: false,
+    };
+    let runs = ablation::run(&base, &out, &options("transformer")).unwrap();
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0].started_at, 2);
+    assert_eq!(checkpoint_step(&partial).unwrap(), Some(4));
+    let runs = ablation::run(&base, &out, &options(variant.name)).unwrap();
+    assert_eq!(
+        (runs[0].started_at, runs[0].folder.clone()),
+        (4, folder.clone())
+    );
+
+    // Other settings on a folder that holds a run are refused, not silently mixed.
+    let longer = AblationOptions {
+        steps: 6,
+        ..options(variant.name)
+    };
+    assert!(matches!(
+        ablation::run(&base, &out, &longer),
+        Err(AblationError::ConfigChanged { .. })
+    ));
+    assert!(matches!(
+        ablation::run(&base, &out, &options("no_such_variant")),
+        Err(AblationError::UnknownVariant { .. })
+    ));
+}
+
+#[test]
+fn the_variant_list_covers_tables_three_and_four_with_the_papers_numbers() {
+    let rows = |table: PaperTable| {
+        ablation::VARIANTS
+            .iter()
+            .flat_map(|v| v.paper.iter().map(move |r| (v, r)))
+            .filter(move |(_, r)| r.table == table)
+    };
+    for variant in ablation::VARIANTS {
+        assert!(!variant.paper.is_empty(), "{}", variant.name);
+        for row in variant.paper {
+            assert_eq!(
+                row.values.len(),
+                row.table.columns().len(),
+                "{}",
+                variant.name
+            );
+        }
+    }
+    assert_eq!(rows(PaperTable::III).count(), 7);
+    assert_eq!(rows(PaperTable::IV).count(), 4);
+    let mut names: Vec<&str> = ablation::VARIANTS.iter().map(|v| v.name).collect();
+    names.sort();
+    names.dedup();
+    assert_eq!(names.len(), ablation::VARIANTS.len());
+
+    // Table III's baseline is single-stage; its full model with collision loss has the lowest
+    // ATG4D-interact TCR; Table IV's best row is the sigmoid, actor-frame one.
+    let tcr = |(_, r): &(&Variant, &ablation::PaperRow)| r.values[3];
+    let (baseline, _) = rows(PaperTable::III).next().unwrap();
+    assert!(baseline.second_stage.is_none());
+    let best = rows(PaperTable::III)
+        .min_by(|a, b| tcr(a).total_cmp(&tcr(b)))
+        .unwrap();
+    assert_eq!((best.0.name, best.1.values[3]), ("full_collision", 0.157));
+    let best = rows(PaperTable::IV)
+        .min_by(|a, b| tcr(a).total_cmp(&tcr(b)))
+        .unwrap();
+    assert_eq!(best.0.name, "transformer_recurrent_refine");
+    assert!(!best.0.collision_loss);
+}
+
+#[test]
+fn a_prediction_stage_of_the_wrong_width_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = trained_base(dir.path());
+    let device = Device::flex();
+    let wrong = PredictorConfig::paper(32);
+    let loss = base.config().model.prediction_loss.clone();
+    assert!(base
+        .net()
+        .clone()
+        .with_predictor(wrong, loss, &device)
+        .is_err());
+
+    // Features of a batch of two with labels for one are an error, not a panic.
+    let features = Tensor::<4>::from_data(TensorData::zeros::<f32, _>([2, 16, 8, 8]), &device);
+    let result = base.net().forward_prediction_train(
+        features,
+        Vec::new(),
+        &[Vec::new()],
+        ActorSource::GroundTruth,
+    );
+    assert!(result.is_err());
+}
