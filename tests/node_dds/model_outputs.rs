@@ -2,7 +2,8 @@
 //! Cyclone DDS subscriber (an independent DDS implementation, the one rclpy uses) receives
 //! `~/output/actors` for every sweep, equal to what the offline replay harness computes from
 //! the same bag; and played by `itx replay --publish`'s player at the recorded rate, every
-//! sweep is either answered or counted as superseded, with the end-to-end latency printed.
+//! sweep is either answered or counted as superseded, RustDDS and Cyclone DDS subscribers
+//! receive the same predictions, and the end-to-end latency is printed.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -169,12 +170,22 @@ netns_test!(at_the_recorded_rate_every_sweep_is_answered_or_superseded, domain 4
         "/interaction_transformer/debug/pipeline_latency_ms",
         reliable_qos(100),
     );
+    // The player, `itx replay --publish`, → the node → a Cyclone DDS subscriber too.
+    let mut peer = Command::new(python())
+        .arg(repo("tests/py/dds_actors.py"))
+        .args([ACTORS_TOPIC, &stamps.len().to_string(), "12"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start the Cyclone DDS subscriber");
+    let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
     let options = PlayOptions {
         delay_s: 2.0,
         ..Default::default()
     };
     play_bag(repo(BAG).as_ref(), &options, || false).unwrap();
-    std::thread::sleep(Duration::from_secs(1));
+    let cyclone = lines.next().expect("the subscriber's report").unwrap();
+    assert!(peer.wait().unwrap().success());
     let counters = node.stop();
     let published = actors.snapshot();
 
@@ -183,6 +194,20 @@ netns_test!(at_the_recorded_rate_every_sweep_is_answered_or_superseded, domain 4
     assert_eq!(published.len() as u64, counters.predictions, "{counters:?}");
     assert!(published.iter().all(|m| stamps.contains(&m.header.stamp)));
     assert!(published.windows(2).all(|w| w[0].header.stamp < w[1].header.stamp));
+    // Cyclone saw the same messages as RustDDS did.
+    let cyclone: Vec<serde_json::Value> = serde_json::from_str(&cyclone).unwrap();
+    assert_eq!(cyclone.len(), published.len());
+    for (theirs, ours) in cyclone.iter().zip(&published) {
+        let stamp = ours.header.stamp;
+        assert_eq!(theirs["stamp"], serde_json::json!([stamp.sec, stamp.nanosec]));
+        let actors = theirs["actors"].as_array().unwrap();
+        assert_eq!(actors.len(), ours.actors.len());
+        for (a, b) in actors.iter().zip(&ours.actors) {
+            assert_eq!(a["id"], b.id);
+            assert_eq!(a["x"].as_f64().unwrap(), b.pose.position.x);
+            assert_eq!(a["trajectory"].as_array().unwrap().len(), b.trajectory.len());
+        }
+    }
 
     let mut ms: Vec<f64> = latency.snapshot().iter().map(|m| m.data).collect();
     ms.sort_by(f64::total_cmp);
