@@ -12,6 +12,7 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
 use interaction_transformer::bev::{BevGeometry, BevTensor};
 use interaction_transformer::inference::default_device;
+use interaction_transformer::model::init_seeded;
 use interaction_transformer::model::network::ActorSource;
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::geometry_msgs::{Point, Pose, Quaternion};
@@ -146,9 +147,8 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
     );
 
     let device = default_device().autodiff();
-    device.seed(1);
     let config = tiny_model(tiny_perception().bev);
-    let mut model = config.init(&device).unwrap();
+    let mut model = init_seeded(&device, 1, || config.init(&device)).unwrap();
     let refs: Vec<&Example> = examples.iter().collect();
     let batch = stack(&refs, model.input_shape(), &device).unwrap();
     let mut optimizer = AdamConfig::new().init();
@@ -211,7 +211,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("net.bpk");
     trained.clone().save_file(&path).unwrap();
-    let fresh = config.init(&flex).unwrap();
+    let fresh = init_seeded(&flex, 2, || config.init(&flex)).unwrap();
     assert_ne!(fresh.infer(&frame, &flex).unwrap().actors, inference.actors);
     let loaded = fresh.try_load_file(&path).unwrap();
     assert_eq!(
@@ -352,10 +352,9 @@ fn detections_and_missed_labels_stay_within_the_actor_limit() {
     // detections give way.
     let examples = examples();
     let device = Device::flex().autodiff();
-    device.seed(3);
     let limit = 4;
     let config = tiny_model(tiny_perception().bev).with_max_actors_per_sample(limit);
-    let model = config.init(&device).unwrap();
+    let model = init_seeded(&device, 3, || config.init(&device)).unwrap();
     let refs: Vec<&Example> = examples.iter().collect();
     let mut batch = stack(&refs, model.input_shape(), &device).unwrap();
     // More labels than the limit in the first sample: the labels themselves are capped too.

@@ -11,10 +11,11 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use super::network::{ModelConfig, NetError};
 use super::prediction::{InteractionConfig, PredictorConfig, WAYPOINT_PARAMS};
-use super::Detection;
+use super::{init_seeded, Detection};
 use crate::boxes::BevBox;
 use crate::config::PerceptionConfig;
 use crate::frontend::Frontend;
+
 use crate::sim::{SimConfig, TrainingSamples};
 use crate::train::data::{DataError, ExampleBuilder};
 
@@ -231,7 +232,7 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
             "model and front end use different BEV inputs".into(),
         ));
     }
-    let net = config.model.init(device)?;
+    let net = init_seeded(device, config.scene.seed, || config.model.init(device))?;
     let sample = TrainingSamples::new(config.scene.clone(), false)
         .map_err(|source| DataError::sim(config.scene.seed, source))?
         .next()

@@ -22,9 +22,10 @@ pub mod prediction;
 pub mod resnet_weights;
 
 use std::path::Path;
+use std::sync::Mutex;
 
 use burn::module::Module;
-use burn::tensor::Tensor;
+use burn::tensor::{Device, Tensor};
 
 pub use config::{DetectorConfig, DetectorConfigError};
 pub use continuous_fusion::{CameraView, FusionError, FusionGeometry, FusionSample, FusionTensors};
@@ -38,6 +39,19 @@ use bev_backbone::BevBackbone;
 use continuous_fusion::ContinuousFusion;
 use detection_head::DetectionHead;
 use image_stream::ImageStream;
+
+/// Burn's random generator is one per process, so a seeded initialization is reproducible only
+/// if no other thread draws from it between the seed and the last weight. Every weight
+/// initialization in this crate runs `init` here, under one lock, right after seeding `device`
+/// with `seed`; a run (or a test) is then the same whatever else the process initializes.
+pub fn init_seeded<T>(device: &Device, seed: u64, init: impl FnOnce() -> T) -> T {
+    static RNG_LOCK: Mutex<()> = Mutex::new(());
+    let _guard = RNG_LOCK
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    device.seed(seed);
+    init()
+}
 
 /// Centre in `base_link` [m] of feature cell (`row`, `col`) of a feature map at `stride` over
 /// `grid`.

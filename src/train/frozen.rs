@@ -25,7 +25,7 @@ use super::{
 use crate::inference::TrainedModel;
 use crate::model::network::{ActorSource, InteractionTransformerNet};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
-use crate::model::{ActorLabel, Detection};
+use crate::model::{init_seeded, ActorLabel, Detection};
 
 /// Largest feature cache (training and validation examples together) [bytes].
 pub const MAX_CACHE_BYTES: usize = 4 << 30;
@@ -135,14 +135,14 @@ impl<'a> FrozenDetector<'a> {
             self.settings.clone(),
         )?;
         let train_device = self.base.device().clone().autodiff();
-        train_device.seed(self.settings.seed);
-        let model = self
-            .base
-            .net()
-            .clone()
-            .fork(&train_device)
-            .with_predictor(predictor, prediction_loss, &train_device)?
-            .freeze_detector();
+        let model = init_seeded(&train_device, self.settings.seed, || {
+            self.base.net().clone().fork(&train_device).with_predictor(
+                predictor,
+                prediction_loss,
+                &train_device,
+            )
+        })?
+        .freeze_detector();
         train_loop(model, self, &saved, self.base.device(), out_dir, options)
     }
 

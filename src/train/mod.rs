@@ -30,6 +30,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
+use crate::model::init_seeded;
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::sim::{SimConfig, Split};
@@ -192,8 +193,9 @@ pub fn run(
         val: builder.examples(&template, config.val_seeds(), frames)?,
     };
     let train_device = device.clone().autodiff();
-    train_device.seed(config.train.seed);
-    let model = config.model.init(&train_device)?;
+    let model = init_seeded(&train_device, config.train.seed, || {
+        config.model.init(&train_device)
+    })?;
     train_loop(model, &data, config, device, out_dir, options)
 }
 
