@@ -12,10 +12,11 @@
 
 use std::fmt;
 use std::ops::Range;
+use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::bev::BevTensor;
@@ -94,7 +95,7 @@ impl SplitEval {
 }
 
 /// Model time over the inferred frames [s] (see [`StageTimes`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct InferenceTime {
     pub frames: usize,
     pub detector_s: f64,
@@ -121,7 +122,7 @@ impl InferenceTime {
 }
 
 /// What [`evaluate_split`] measured.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SplitResult {
     /// Scene seeds evaluated, `[first, end)`.
     pub seeds: [u64; 2],
@@ -220,19 +221,49 @@ pub fn evaluate_sample(
 ) -> Result<EvaluatedFrame, EvalError> {
     let builder = ExampleBuilder::new(model.config().perception.clone())?;
     let input = builder.frame(sample)?;
-    let inference = model
-        .net()
-        .infer(&input.bev, model.device())
-        .map_err(|source| EvalError::Model {
-            seed,
-            frame,
-            source,
-        })?;
+    let mut scored = shared_detector_frame(&[model], &input.bev, &input.ground_truth, seed, frame)?;
+    let (eval, times) = scored.remove(0);
     Ok(EvaluatedFrame {
         bev: input.bev,
-        eval: frame_eval(&inference.actors, input.ground_truth),
-        times: inference.times,
+        eval,
+        times,
     })
+}
+
+/// The first model's detections on `bev`, and each model's prediction stage run on them,
+/// scored against `ground_truth`.
+fn shared_detector_frame(
+    models: &[&TrainedModel],
+    bev: &BevTensor,
+    ground_truth: &[EvalActor],
+    seed: u64,
+    frame: usize,
+) -> Result<Vec<(FrameEval, StageTimes)>, EvalError> {
+    let model_error = |source| EvalError::Model {
+        seed,
+        frame,
+        source,
+    };
+    let detector = models[0];
+    let found = detector
+        .net()
+        .detect_frame(bev, detector.device())
+        .map_err(model_error)?;
+    models
+        .iter()
+        .map(|model| {
+            let started = Instant::now();
+            let actors = model
+                .net()
+                .predict(found.features.clone(), &found.detections)
+                .map_err(model_error)?;
+            let times = StageTimes {
+                prediction_s: started.elapsed().as_secs_f64(),
+                ..found.times
+            };
+            Ok((frame_eval(&actors, ground_truth.to_vec()), times))
+        })
+        .collect()
 }
 
 /// Runs `model` on the first `options.scenes` scenes × `options.frames_per_scene` frames of
@@ -242,11 +273,40 @@ pub fn evaluate_split(
     options: &SplitEval,
     progress: bool,
 ) -> Result<SplitResult, EvalError> {
+    let mut results = evaluate_shared_detector(&[model], options, progress)?;
+    Ok(results.remove(0))
+}
+
+/// [`evaluate_split`] for models that share one detector — the frozen-detector ablation's
+/// variants — each scene simulated, voxelized and detected once: the first model's detector
+/// runs, and every model's prediction stage runs on its output. One result per model, in
+/// order. Models with another front end or detector config than the first are refused (their
+/// detector weights are the caller's promise).
+pub fn evaluate_shared_detector(
+    models: &[&TrainedModel],
+    options: &SplitEval,
+    progress: bool,
+) -> Result<Vec<SplitResult>, EvalError> {
     let seeds = options.seeds()?;
-    let template = model.config().scene_template(options.frames_per_scene);
+    let first = models
+        .first()
+        .ok_or_else(|| EvalError::Options("no model to evaluate".into()))?
+        .config();
+    if let Some(other) = models
+        .iter()
+        .map(|m| m.config())
+        .find(|c| c.perception != first.perception || c.model.detector != first.model.detector)
+    {
+        return Err(EvalError::Options(format!(
+            "a model's front end or detector differs from the first's: {:?}",
+            other.model.detector
+        )));
+    }
+    let builder = ExampleBuilder::new(first.perception.clone())?;
+    let template = first.scene_template(options.frames_per_scene);
     let bar = progress_bar(progress, (options.scenes * options.frames_per_scene) as u64);
-    let mut evaluator = Evaluator::default();
-    let mut inference = InferenceTime::default();
+    let mut evaluators: Vec<Evaluator> = models.iter().map(|_| Evaluator::default()).collect();
+    let mut inference = vec![InferenceTime::default(); models.len()];
     let (mut simulated, mut evaluated) = (0, 0);
     for seed in seeds.clone() {
         bar.set_message(format!("scene {seed}"));
@@ -254,39 +314,54 @@ pub fn evaluate_split(
         for (index, sample) in scene_samples(&template, seed, options.frames_per_scene)?.enumerate()
         {
             let sample = sample?;
-            let frame = evaluate_sample(model, &sample, seed, index)?;
-            inference.add(&frame.times);
-            scene.push(&sample, frame.eval);
+            let input = builder.frame(&sample)?;
+            let scored =
+                shared_detector_frame(models, &input.bev, &input.ground_truth, seed, index)?;
+            let mut evals = Vec::with_capacity(models.len());
+            for ((eval, times), time) in scored.into_iter().zip(&mut inference) {
+                time.add(&times);
+                evals.push(eval);
+            }
+            scene.push(&sample, evals);
             bar.inc(1);
         }
         simulated += scene.frames.len();
-        for frame in scene.scored(options.split.interact_only()) {
-            evaluator.add(frame)?;
+        for evals in scene.scored(options.split.interact_only()) {
+            for (eval, evaluator) in evals.into_iter().zip(&mut evaluators) {
+                evaluator.add(eval)?;
+            }
             evaluated += 1;
         }
     }
     bar.finish_and_clear();
-    Ok(SplitResult {
-        seeds: [seeds.start, seeds.end],
-        interact_only: options.split.interact_only(),
-        frames_simulated: simulated,
-        frames_evaluated: evaluated,
-        inference,
-        report: evaluator.report(&options.metrics)?,
-    })
+    evaluators
+        .iter()
+        .zip(inference)
+        .map(|(evaluator, inference)| {
+            Ok(SplitResult {
+                seeds: [seeds.start, seeds.end],
+                interact_only: options.split.interact_only(),
+                frames_simulated: simulated,
+                frames_evaluated: evaluated,
+                inference,
+                report: evaluator.report(&options.metrics)?,
+            })
+        })
+        .collect()
 }
 
-/// A scene's scored frames and what the interact selector needs of each.
+/// A scene's frames, scored by each model, and what the interact selector needs of each.
 #[derive(Default)]
 struct SceneFrames {
-    frames: Vec<FrameEval>,
+    /// Per frame, one evaluation per model.
+    frames: Vec<Vec<FrameEval>>,
     stamps_ns: Vec<i64>,
     blocked: Vec<Vec<u32>>,
     present: Vec<Vec<u32>>,
 }
 
 impl SceneFrames {
-    fn push(&mut self, sample: &TrainingSample, frame: FrameEval) {
+    fn push(&mut self, sample: &TrainingSample, frame: Vec<FrameEval>) {
         let mut ids: Vec<u32> = sample.labels.actors.iter().map(|a| a.track_id).collect();
         ids.sort_unstable();
         self.frames.push(frame);
@@ -296,12 +371,12 @@ impl SceneFrames {
     }
 
     /// Every frame, or only those the interact selector keeps.
-    fn scored(self, interact_only: bool) -> Vec<FrameEval> {
+    fn scored(self, interact_only: bool) -> Vec<Vec<FrameEval>> {
         if !interact_only {
             return self.frames;
         }
         let kept = interact_frames(&self.stamps_ns, &self.blocked, &self.present);
-        let mut frames: Vec<Option<FrameEval>> = self.frames.into_iter().map(Some).collect();
+        let mut frames: Vec<Option<Vec<FrameEval>>> = self.frames.into_iter().map(Some).collect();
         kept.into_iter().filter_map(|k| frames[k].take()).collect()
     }
 }
@@ -416,7 +491,7 @@ mod tests {
     fn interact_selection_keeps_only_the_frames_around_events() {
         let mut scene = SceneFrames::default();
         for k in 0..4usize {
-            scene.frames.push(FrameEval::default());
+            scene.frames.push(vec![FrameEval::default()]);
             // Frames 1 s apart; actor 5 is blocked from frame 2 on: 5 s before it are kept.
             scene
                 .stamps_ns
@@ -424,7 +499,7 @@ mod tests {
             scene.blocked.push(if k >= 2 { vec![5] } else { vec![] });
             scene.present.push(vec![5]);
         }
-        scene.frames[3].ground_truth.push(EvalActor {
+        scene.frames[3][0].ground_truth.push(EvalActor {
             bbox: BevBox {
                 x_m: 0.0,
                 y_m: 0.0,
@@ -437,6 +512,6 @@ mod tests {
         });
         let kept = scene.scored(true);
         assert_eq!(kept.len(), 3, "frames 0..=2 precede the entry");
-        assert!(kept.iter().all(|f| f.ground_truth.is_empty()));
+        assert!(kept.iter().all(|f| f[0].ground_truth.is_empty()));
     }
 }

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use interaction_transformer::ablation;
+use interaction_transformer::ablation::{self, AblationEval};
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::bev::render_bev;
 use interaction_transformer::config::PerceptionConfig;
@@ -105,6 +105,21 @@ enum Command {
         /// Train only this variant.
         #[arg(long)]
         only: Option<String>,
+        /// Train only; score nothing.
+        #[arg(long)]
+        no_eval: bool,
+        /// Scenes of test-interact (for ATG4D-interact) every variant is scored on.
+        #[arg(long, default_value_t = AblationEval::default().interact.scenes)]
+        interact_scenes: usize,
+        /// Scenes of test (for ATG4D-eval and nuScenes) every variant is scored on.
+        #[arg(long, default_value_t = AblationEval::default().test.scenes)]
+        test_scenes: usize,
+        /// Labelled frames (10 Hz) per scene, on both splits.
+        #[arg(long, default_value_t = AblationEval::default().test.frames_per_scene)]
+        frames_per_scene: usize,
+        /// Markdown file whose generated block receives the tables.
+        #[arg(long, default_value = "docs/results.md")]
+        results: PathBuf,
     },
     /// Time a whole frame (voxelize → detector → Interaction Transformer) on a simulated scene.
     Bench {
@@ -458,15 +473,34 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             out,
             steps,
             only,
+            no_eval,
+            interact_scenes,
+            test_scenes,
+            frames_per_scene,
+            results,
         } => {
             let base = TrainedModel::load(&base, &default_device())?;
+            let mut eval = AblationEval::default();
+            eval.interact.scenes = interact_scenes;
+            eval.test.scenes = test_scenes;
+            eval.interact.frames_per_scene = frames_per_scene;
+            eval.test.frames_per_scene = frames_per_scene;
             let options = ablation::AblationOptions {
                 steps,
                 only,
+                eval: (!no_eval).then_some(eval),
                 progress: true,
             };
-            for run in ablation::run(&base, &out, &options)? {
+            let ablation = ablation::run(&base, &out, &options)?;
+            for run in &ablation.runs {
                 println!("{}: {}", run.variant.name, run.folder.display());
+            }
+            if let Some(tables) = ablation.results {
+                let block = tables.to_markdown();
+                print!("{block}");
+                ablation::report::write_results(&results, &block)
+                    .map_err(|e| format!("cannot write {}: {e}", results.display()))?;
+                println!("tables written to {}", results.display());
             }
         }
         Command::Bench {

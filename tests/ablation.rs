@@ -1,6 +1,7 @@
 //! The ablation protocol on tiny configs (Flex CPU backend): a base model trained with
 //! `train::run`, its detector frozen and cached, every variant of the paper's tables trained a
-//! step on it, checkpoints resumed, and the folders loaded like any model.
+//! step on it, checkpoints resumed, the folders loaded like any model, and the variants scored
+//! and tabulated.
 
 mod support;
 
@@ -10,12 +11,14 @@ use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use interaction_transformer::ablation::{
-    self, AblationError, AblationOptions, PaperTable, Variant,
+    self, AblationError, AblationEval, AblationOptions, PaperTable, Variant,
 };
+use interaction_transformer::evaluation::{evaluate_split, SplitEval};
 use interaction_transformer::inference::TrainedModel;
+use interaction_transformer::metrics::EvalConfig;
 use interaction_transformer::model::network::{ActorSource, InteractionTransformerNet};
 use interaction_transformer::model::prediction::PredictorConfig;
-use interaction_transformer::sim::SimConfig;
+use interaction_transformer::sim::{SimConfig, Split};
 use interaction_transformer::train::data::{stack, Example, ExampleBuilder};
 use interaction_transformer::train::{
     self, checkpoint_step, FrozenDetector, RunOptions, TrainConfig, TrainParams,
@@ -41,8 +44,17 @@ fn tiny_train() -> TrainParams {
 
 /// A base model trained end to end for a few steps into `dir`, loaded back.
 fn trained_base(dir: &Path) -> TrainedModel {
+    trained_base_keeping(dir, None)
+}
+
+/// [`trained_base`], keeping detections down to `score_threshold` (a few steps leave every
+/// score near the head's 0.01 prior).
+fn trained_base_keeping(dir: &Path, score_threshold: Option<f32>) -> TrainedModel {
     let perception = tiny_perception();
-    let config = TrainConfig::new(tiny_model(perception.bev.clone()), perception, tiny_train());
+    let mut config = TrainConfig::new(tiny_model(perception.bev.clone()), perception, tiny_train());
+    if let Some(threshold) = score_threshold {
+        config.model.detector.decode.score_threshold = threshold;
+    }
     train::run(&config, &Device::flex(), dir, RunOptions::default()).unwrap();
     TrainedModel::load(dir, &Device::flex()).unwrap()
 }
@@ -250,13 +262,18 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
     let options = |only: &str| AblationOptions {
         steps: 4,
         only: Some(only.into()),
+        eval: None,
         progress: false,
     };
-    let runs = ablation::run(&base, &out, &options("transformer")).unwrap();
+    let ablation = ablation::run(&base, &out, &options("transformer")).unwrap();
+    assert!(ablation.results.is_none());
+    let runs = ablation.runs;
     assert_eq!(runs.len(), 1);
     assert_eq!(runs[0].started_at, 2);
     assert_eq!(checkpoint_step(&partial).unwrap(), Some(4));
-    let runs = ablation::run(&base, &out, &options(variant.name)).unwrap();
+    let runs = ablation::run(&base, &out, &options(variant.name))
+        .unwrap()
+        .runs;
     assert_eq!(
         (runs[0].started_at, runs[0].folder.clone()),
         (4, folder.clone())
@@ -341,4 +358,89 @@ fn a_prediction_stage_of_the_wrong_width_is_refused() {
         ActorSource::GroundTruth,
     );
     assert!(result.is_err());
+}
+
+#[test]
+fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = trained_base_keeping(&dir.path().join("base_model"), Some(1e-3));
+    let out = dir.path().join("ablation");
+    // A low recall the barely trained detector reaches, so trajectories are scored.
+    let mut metrics = EvalConfig::default();
+    metrics.protocols[0].recalls = vec![0.2, 0.9];
+    let small = |split| SplitEval {
+        split,
+        scenes: 1,
+        frames_per_scene: 2,
+        metrics: metrics.clone(),
+    };
+    let eval = AblationEval {
+        interact: small(Split::TestInteract),
+        test: small(Split::Test),
+    };
+    let options = |only: &str| AblationOptions {
+        steps: 2,
+        only: Some(only.into()),
+        eval: Some(eval.clone()),
+        progress: false,
+    };
+    ablation::run(&base, &out, &options("single_stage")).unwrap();
+    let ablation = ablation::run(&base, &out, &options("transformer_recurrent_refine")).unwrap();
+    let results = ablation.results.unwrap();
+    let names: Vec<&str> = results.variants.iter().map(|(v, _)| v.name).collect();
+    assert_eq!(names, ["single_stage", "transformer_recurrent_refine"]);
+
+    // Sharing the detector gives what scoring each model on its own gives.
+    for (variant, scores) in &results.variants {
+        let alone = TrainedModel::load(&out.join(variant.name), &Device::flex()).unwrap();
+        let expect = evaluate_split(&alone, &eval.test, false).unwrap();
+        assert_eq!(scores.test.report, expect.report, "{}", variant.name);
+        assert_eq!(scores.test.frames_evaluated, 2);
+    }
+    let expect = evaluate_split(&base, &eval.test, false).unwrap();
+    assert_eq!(results.base.test.report, expect.report);
+    assert_ne!(
+        results.variants[0].1.test.report, results.variants[1].1.test.report,
+        "two prediction stages predict the same"
+    );
+
+    // Saved results are reused, not recomputed, while the splits stay the same.
+    let saved = out.join("single_stage/eval_test.json");
+    let written = std::fs::metadata(&saved).unwrap().modified().unwrap();
+    let again = ablation::run(&base, &out, &options("single_stage")).unwrap();
+    assert_eq!(
+        std::fs::metadata(&saved).unwrap().modified().unwrap(),
+        written
+    );
+    assert_eq!(again.results.unwrap().variants.len(), 2);
+
+    // The tables hold our cells beside the paper's, in its rows and columns.
+    let markdown = results.to_markdown();
+    for needle in [
+        "#### Table III",
+        "#### Table IV",
+        "#### Table I:",
+        "#### Table II:",
+        "| `single_stage`: single stage |",
+        "two stage, Transformer (sigmoid, actor frame), recurrent, refine",
+        " (0.354) |",
+        "| base model (joint training) |",
+    ] {
+        assert!(markdown.contains(needle), "{needle} not in\n{markdown}");
+    }
+    let row = markdown
+        .lines()
+        .find(|l| l.starts_with("| `single_stage`"))
+        .unwrap();
+    assert_eq!(row.matches(" | ").count(), 8, "{row}");
+
+    // The block replaces the previous one and keeps the hand-written text around it.
+    let file = dir.path().join("results.md");
+    std::fs::write(&file, "# Results\n\nReading.\n").unwrap();
+    ablation::report::write_results(&file, "PLACEHOLDER\n").unwrap();
+    ablation::report::write_results(&file, &markdown).unwrap();
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.starts_with("# Results\n\nReading.\n"));
+    assert!(!text.contains("PLACEHOLDER") && text.contains("| `single_stage`"));
+    assert_eq!(text.matches(ablation::report::BEGIN_MARKER).count(), 1);
 }

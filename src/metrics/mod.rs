@@ -23,7 +23,7 @@ pub use report::{
 
 use crate::boxes::BevBox;
 use crate::model::labels::FUTURE_STEP_S;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A frame may hold at most this many detections and as many ground-truth actors.
 pub const MAX_ACTORS_PER_FRAME: usize = 4096;
@@ -60,7 +60,7 @@ pub struct FrameEval {
 }
 
 /// Where actors are evaluated; a detection or label counts only if its centre lies inside.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum EvalRegion {
     /// Centre within `radius_m` of the ego (nuScenes: "the official evaluation range, which is
     /// 50m around the ego-car").
@@ -84,7 +84,7 @@ impl EvalRegion {
 }
 
 /// A displacement error between predicted and true centres, averaged over the true positives.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum DisplacementMetric {
     /// "The mean of ℓ2 distances between the predicted future trajectory and the ground-truth
     /// trajectory at all time steps within the prediction horizon."
@@ -99,7 +99,7 @@ pub enum DisplacementMetric {
 
 /// One fixed-recall evaluation: associate at `association_iou`, lower the score threshold
 /// until each of `recalls` is reached, then measure the kept detections.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecallProtocol {
     /// Shown above the table.
     pub title: String,
@@ -142,7 +142,7 @@ impl RecallProtocol {
 }
 
 /// What to compute; [`Default`] is the paper's nuScenes setting with both tables.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalConfig {
     pub region: EvalRegion,
     /// IoU thresholds of detection AP ("we compute AP at 0.5 and 0.7 IoUs").

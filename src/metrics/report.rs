@@ -6,11 +6,11 @@ use super::fixed_recall::{at_recall, Association};
 use super::matching::{rank_split, RankedFrame};
 use super::{DisplacementMetric, EvalConfig, EvalRegion, FrameEval};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Everything [`super::Evaluator::report`] measured on a split.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
     pub region: EvalRegion,
     pub frames: usize,
@@ -25,7 +25,7 @@ pub struct Report {
 }
 
 /// Detection AP at one association IoU.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ApAtIou {
     pub iou: f32,
     /// In [0, 1]; `None` when the split has no observable label.
@@ -33,7 +33,7 @@ pub struct ApAtIou {
 }
 
 /// One [`super::RecallProtocol`]'s results, one entry per target recall.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProtocolReport {
     pub title: String,
     pub association_iou: f32,
@@ -42,14 +42,14 @@ pub struct ProtocolReport {
     pub recalls: Vec<RecallReport>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecallReport {
     pub target_recall: f32,
     pub result: AtRecall,
 }
 
 /// The outcome at one target recall: measured, or why it could not be.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum AtRecall {
     Reached(RecallMetrics),
@@ -68,7 +68,7 @@ impl From<RecallMetrics> for AtRecall {
 }
 
 /// Metrics of the detections kept at the score threshold that reaches the target recall.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecallMetrics {
     /// Detections with score ≥ this are kept.
     pub score_threshold: f32,
@@ -81,7 +81,7 @@ pub struct RecallMetrics {
 }
 
 /// One displacement metric over the kept true positives.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Displacement {
     pub metric: DisplacementMetric,
     /// Mean error [cm]; `None` when no true positive has an observed label at that step (or
@@ -91,11 +91,54 @@ pub struct Displacement {
 
 /// TCR at one collision IoU: the share of kept detections whose future box overlaps another
 /// kept detection's by more than `iou` at some future step.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CollisionRate {
     pub iou: f32,
     /// In [0, 1].
     pub rate: f32,
+}
+
+/// Configured IoUs and recalls are matched to this tolerance when a report is queried.
+const QUERY_TOLERANCE: f32 = 1e-6;
+
+impl Report {
+    /// AP at `iou`; `None` when it was not computed or the split has no observable label.
+    pub fn ap_at(&self, iou: f32) -> Option<f32> {
+        self.average_precision
+            .iter()
+            .find(|a| (a.iou - iou).abs() < QUERY_TOLERANCE)
+            .and_then(|a| a.ap)
+    }
+
+    /// The outcome at `recall` of the protocol associating at `association_iou`, if one was
+    /// run.
+    pub fn at_recall(&self, association_iou: f32, recall: f32) -> Option<&AtRecall> {
+        self.protocols
+            .iter()
+            .find(|p| (p.association_iou - association_iou).abs() < QUERY_TOLERANCE)?
+            .recalls
+            .iter()
+            .find(|r| (r.target_recall - recall).abs() < QUERY_TOLERANCE)
+            .map(|r| &r.result)
+    }
+}
+
+impl RecallMetrics {
+    /// The mean error of `metric` [cm], if measured.
+    pub fn displacement_cm(&self, metric: DisplacementMetric) -> Option<f32> {
+        self.displacement
+            .iter()
+            .find(|d| d.metric == metric)
+            .and_then(|d| d.cm)
+    }
+
+    /// TCR at collision IoU `iou`, in [0, 1], if measured.
+    pub fn collision_rate(&self, iou: f32) -> Option<f32> {
+        self.collision
+            .iter()
+            .find(|c| (c.iou - iou).abs() < QUERY_TOLERANCE)
+            .map(|c| c.rate)
+    }
 }
 
 pub(super) fn evaluate(frames: &[FrameEval], config: &EvalConfig) -> Report {

@@ -183,6 +183,16 @@ pub struct Inference {
     pub times: StageTimes,
 }
 
+/// The detector's output for one frame, before the prediction stage.
+#[derive(Debug, Clone)]
+pub struct FrameDetections {
+    /// BEV feature map `[1, C_f, H/s, W/s]`.
+    pub features: Tensor<4>,
+    /// Decoded detections, best first, at most `max_actors_per_sample`.
+    pub detections: Vec<Detection>,
+    pub times: StageTimes,
+}
+
 /// Detector and prediction stage as one module (paper §III-E).
 #[derive(Module, Debug)]
 pub struct InteractionTransformerNet {
@@ -413,6 +423,26 @@ impl InteractionTransformerNet {
 
     /// Detections and trajectories of one BEV frame on `device`, for the node.
     pub fn infer(&self, frame: &BevTensor, device: &Device) -> Result<Inference, NetError> {
+        let found = self.detect_frame(frame, device)?;
+        let started = Instant::now();
+        let actors = self.predict(found.features, &found.detections)?;
+        Ok(Inference {
+            actors,
+            times: StageTimes {
+                prediction_s: started.elapsed().as_secs_f64(),
+                ..found.times
+            },
+        })
+    }
+
+    /// The detector's half of [`Self::infer`]: features and decoded detections of one BEV
+    /// frame on `device`, timed (the prediction time is left 0). Models that share this
+    /// detector (the frozen-detector ablation) can each [`Self::predict`] from one call.
+    pub fn detect_frame(
+        &self,
+        frame: &BevTensor,
+        device: &Device,
+    ) -> Result<FrameDetections, NetError> {
         let got = [frame.channels, frame.rows, frame.cols];
         if frame.data.len() != got.iter().product::<usize>() {
             return Err(NetError::InputShape {
@@ -439,15 +469,13 @@ impl InteractionTransformerNet {
             &self.config.detector.decode,
         )?;
         let detections = self.keep_best(detections);
-        let decode_s = started.elapsed().as_secs_f64() - detector_s;
-        let actors = self.predict(output.features, &detections)?;
-        let prediction_s = started.elapsed().as_secs_f64() - detector_s - decode_s;
-        Ok(Inference {
-            actors,
+        Ok(FrameDetections {
+            features: output.features,
+            detections,
             times: StageTimes {
                 detector_s,
-                decode_s,
-                prediction_s,
+                decode_s: started.elapsed().as_secs_f64() - detector_s,
+                prediction_s: 0.0,
             },
         })
     }

@@ -39,12 +39,18 @@ impl Split {
 
     /// The split named `name` (`train`, `val`, `test`, `test-interact`).
     pub fn from_name(name: &str) -> Option<Self> {
-        match name {
-            "train" => Some(Self::Train),
-            "val" => Some(Self::Val),
-            "test" => Some(Self::Test),
-            "test-interact" => Some(Self::TestInteract),
-            _ => None,
+        [Self::Train, Self::Val, Self::Test, Self::TestInteract]
+            .into_iter()
+            .find(|split| split.name() == name)
+    }
+
+    /// The split's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Train => "train",
+            Self::Val => "val",
+            Self::Test => "test",
+            Self::TestInteract => "test-interact",
         }
     }
 }
@@ -64,7 +70,7 @@ mod tests {
         assert_eq!(Split::TestInteract.seeds(), s);
         assert!(Split::TestInteract.interact_only() && !Split::Test.interact_only());
         for name in ["train", "val", "test", "test-interact"] {
-            assert!(Split::from_name(name).is_some());
+            assert_eq!(Split::from_name(name).map(Split::name), Some(name));
         }
         assert_eq!(Split::from_name("testing"), None);
     }

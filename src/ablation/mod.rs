@@ -5,7 +5,9 @@
 //!
 //! With the detector frozen, every variant has the same detections: the AP columns of the
 //! paper (which come from joint training) cannot differ between variants here; the
-//! prediction columns are the comparison.
+//! prediction columns are the comparison. [`report`] scores the variants and writes the tables.
+
+pub mod report;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -22,6 +24,7 @@ use crate::model::prediction::{
 use crate::train::{
     checkpoint_step, FrozenDetector, RunOptions, TrainConfig, TrainError, TrainParams,
 };
+pub use report::{AblationEval, AblationResults};
 
 /// Steps every variant trains by default: 12 variants fit in about 45 min on two CPU cores.
 pub const DEFAULT_STEPS: usize = 300;
@@ -381,14 +384,18 @@ pub enum AblationError {
         variant: String,
         source: Box<TrainError>,
     },
+    #[error("evaluating {what}: {reason}")]
+    Evaluation { what: String, reason: String },
 }
 
 /// How [`run`] behaves.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct AblationOptions {
     pub steps: usize,
     /// Run only the variant of this name.
     pub only: Option<String>,
+    /// The splits variants are scored on after training; `None` trains only.
+    pub eval: Option<AblationEval>,
     pub progress: bool,
 }
 
@@ -397,9 +404,17 @@ impl Default for AblationOptions {
         Self {
             steps: DEFAULT_STEPS,
             only: None,
+            eval: Some(AblationEval::default()),
             progress: false,
         }
     }
+}
+
+/// What [`run`] did: the selected variants, and their scores when evaluating.
+#[derive(Debug, Clone)]
+pub struct Ablation {
+    pub runs: Vec<VariantRun>,
+    pub results: Option<AblationResults>,
 }
 
 /// What became of one variant.
@@ -411,12 +426,35 @@ pub struct VariantRun {
     pub started_at: usize,
 }
 
-/// Trains the selected variants on `base`'s frozen detector into `out_dir/<name>/`: a folder
-/// holding a finished run is skipped, a partial one resumes from its checkpoint.
+/// Trains the selected variants on `base`'s frozen detector into `out_dir/<name>/` — a folder
+/// holding a finished run is skipped, a partial one resumes from its checkpoint — then, with
+/// `options.eval`, scores them and `base` ([`report::evaluate`]).
 pub fn run(
     base: &TrainedModel,
     out_dir: &Path,
     options: &AblationOptions,
+) -> Result<Ablation, AblationError> {
+    let settings = settings(&base.config().train, options.steps);
+    let runs = train(base, out_dir, options, &settings)?;
+    let results = match &options.eval {
+        None => None,
+        Some(eval) => Some(report::evaluate(
+            base,
+            out_dir,
+            &runs,
+            &settings,
+            eval,
+            options.progress,
+        )?),
+    };
+    Ok(Ablation { runs, results })
+}
+
+fn train(
+    base: &TrainedModel,
+    out_dir: &Path,
+    options: &AblationOptions,
+    settings: &TrainParams,
 ) -> Result<Vec<VariantRun>, AblationError> {
     let selected: Vec<&'static Variant> = match &options.only {
         None => VARIANTS.iter().collect(),
@@ -431,7 +469,6 @@ pub fn run(
             })?,
         ],
     };
-    let settings = settings(&base.config().train, options.steps);
     let failed = |variant: &Variant| {
         let variant = variant.name.to_owned();
         move |e: TrainError| AblationError::Train {
@@ -485,6 +522,9 @@ pub fn run(
         }
         if options.progress {
             println!("[{}/{}] {}", i + 1, runs.len(), r.variant.name);
+        }
+        if let Some(eval) = &options.eval {
+            report::forget_results(&r.folder, eval);
         }
         let template = &base.config().model;
         let run_options = RunOptions {
