@@ -13,7 +13,9 @@ use burn::tensor::{Device, Tensor, TensorData};
 use interaction_transformer::ablation::{
     self, AblationError, AblationEval, AblationOptions, PaperTable, Variant,
 };
-use interaction_transformer::evaluation::{evaluate_split, SplitEval};
+use interaction_transformer::evaluation::{
+    evaluate_shared_detector, evaluate_split, EvalError, SplitEval,
+};
 use interaction_transformer::inference::TrainedModel;
 use interaction_transformer::metrics::EvalConfig;
 use interaction_transformer::model::network::{ActorSource, InteractionTransformerNet};
@@ -403,6 +405,13 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
         results.variants[0].1.test.report, results.variants[1].1.test.report,
         "two prediction stages predict the same"
     );
+
+    // Models with another detector config cannot share the first one's detector.
+    let other = trained_base(&dir.path().join("other_model"));
+    assert!(matches!(
+        evaluate_shared_detector(&[&base, &other], &eval.test, false),
+        Err(EvalError::Options(_))
+    ));
 
     // Saved results are reused, not recomputed, while the splits stay the same.
     let saved = out.join("single_stage/eval_test.json");
