@@ -64,9 +64,9 @@ fn trained_base_keeping(dir: &Path, score_threshold: Option<f32>) -> TrainedMode
 fn example() -> Example {
     let scene = SimConfig {
         warmup_s: 2.0,
-        duration_s: 0.3,
         ..SimConfig::default()
-    };
+    }
+    .scene_for_samples(tiny_perception().bev.max_sweeps, 1);
     let builder = ExampleBuilder::new(tiny_perception()).unwrap();
     builder.examples(&scene, 0..1, 1).unwrap().remove(0)
 }

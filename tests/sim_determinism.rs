@@ -93,8 +93,10 @@ fn training_samples_carry_the_stream_messages_byte_for_byte() {
         .unwrap()
         .map(Result::unwrap)
         .collect();
-    // Sweeps every 50 ms from 0 to 0.55 s, labelled every other: stamps 0, 0.1, …, 0.5 s.
-    assert_eq!(samples.len(), 6);
+    // Sweeps every 50 ms from 0 to 0.55 s, labelled every other (stamps 0, 0.1, …, 0.5 s);
+    // the 4th sweep is at 0.15 s, so samples start with the label at 0.2 s.
+    assert_eq!(samples.len(), 4);
+    assert_eq!(samples[0].stamp_ns - config.start_stamp_ns, 200_000_000);
     let start = config.start_stamp_ns;
     let mut compared = 0;
     for s in &samples {
@@ -109,7 +111,7 @@ fn training_samples_carry_the_stream_messages_byte_for_byte() {
             stamp,
             "newest sweep is the labelled one"
         );
-        assert!(s.sweeps.len() <= 4 && s.sweeps.len() == s.tf.len());
+        assert!(s.sweeps.len() == 4 && s.sweeps.len() == s.tf.len());
         for (cloud, tf) in s.sweeps.iter().zip(&s.tf) {
             let t = cloud.header.stamp.as_nanos();
             assert_eq!(by_stamp[&(topics::LIDAR, t)], cdr::encode(cloud).unwrap());

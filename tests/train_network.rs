@@ -28,9 +28,9 @@ use support::tiny::{tiny_model, tiny_perception};
 fn scene() -> SimConfig {
     SimConfig {
         warmup_s: 2.0,
-        duration_s: 0.3,
         ..SimConfig::default()
     }
+    .scene_for_samples(tiny_perception().bev.max_sweeps, 2)
 }
 
 /// Two simulated frames of seed 0 through the front end.

@@ -34,6 +34,7 @@ pub struct BenchConfig {
 
 impl BenchConfig {
     pub fn new(model: ModelConfig, perception: PerceptionConfig) -> Self {
+        let sweeps = perception.bev.max_sweeps;
         Self {
             model,
             perception,
@@ -41,9 +42,9 @@ impl BenchConfig {
             actors: 32,
             scene: SimConfig {
                 warmup_s: 10.0,
-                duration_s: 0.3,
                 ..SimConfig::default()
-            },
+            }
+            .scene_for_samples(sweeps, 1),
         }
     }
 }

@@ -23,7 +23,8 @@ pub struct SimConfig {
     pub camera_every_sweeps: u32,
     /// Labels every this many sweeps (2 at 20 Hz: 10 Hz), at sweep stamps.
     pub label_every_sweeps: u32,
-    /// Sweeps in a [`super::TrainingSample`] (the newest at the labelled stamp).
+    /// Sweeps in a [`super::TrainingSample`] (the newest at the labelled stamp); labelled
+    /// frames before this many sweeps were recorded make no sample.
     pub sample_sweeps: usize,
     pub lidar: LidarConfig,
     pub camera: CameraConfig,
@@ -68,6 +69,18 @@ fn check(field: &'static str, value: f64, ok: bool, reason: &'static str) -> Res
 }
 
 impl SimConfig {
+    /// This scenario with samples of `sweeps` sweeps, recorded just long enough for `frames`
+    /// of them: the sweep history first, then a label period per frame (and one spare).
+    pub fn scene_for_samples(self, sweeps: usize, frames: usize) -> Self {
+        let sweep_s = 1.0 / self.lidar.rate_hz;
+        let frame_s = f64::from(self.label_every_sweeps) * sweep_s;
+        Self {
+            sample_sweeps: sweeps,
+            duration_s: sweeps as f64 * sweep_s + (frames as f64 + 1.0) * frame_s,
+            ..self
+        }
+    }
+
     /// Rejects values that are not finite, out of their physical range, or that would make
     /// the simulator allocate without bound.
     pub fn validate(&self) -> Result<(), SimError> {

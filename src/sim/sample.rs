@@ -1,6 +1,11 @@
 //! The in-memory training path: one [`TrainingSample`] per labelled frame, holding the very
 //! messages the bag stream carries (same sweeps, TF, camera frame, map and labels), so that a
 //! model trained here sees exactly what it would read back from a recorded bag.
+//!
+//! A sample is only made once `SimConfig::sample_sweeps` sweeps are in hand, like a node that
+//! has been running for a while: the recording starts with no sweep history, and labelled
+//! frames before the buffer is full would teach the model on inputs with missing past sweeps
+//! (empty channels, no motion to read) that it never sees in operation.
 
 use std::collections::VecDeque;
 
@@ -110,7 +115,7 @@ impl Iterator for TrainingSamples {
                     self.recent_tf.pop_front();
                 }
             }
-            if let Some(labels) = tick.labels {
+            if let Some(labels) = tick.labels.filter(|_| self.sweeps.len() >= keep) {
                 let stamp = labels.header.stamp;
                 let camera = self
                     .camera

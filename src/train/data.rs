@@ -354,17 +354,17 @@ mod tests {
         hash
     }
 
-    /// The labels training saw before ground truth and training labels were split apart
-    /// (recorded from that code on seed 3's first frame). If the simulator's output changes
-    /// on purpose, re-record the values; a change here alone means the labels moved.
+    /// The labels of seed 3's first sample (recorded when samples began to wait for a full
+    /// sweep history). If the simulator's output changes on purpose, re-record the values; a
+    /// change here alone means the labels moved.
     #[test]
     fn labels_of_a_simulated_frame_are_unchanged() {
         let config = SimConfig {
             seed: 3,
             warmup_s: 20.0,
-            duration_s: 0.3,
             ..SimConfig::default()
-        };
+        }
+        .scene_for_samples(PerceptionConfig::default().bev.max_sweeps, 1);
         let sample = TrainingSamples::new(config, false)
             .unwrap()
             .next()
@@ -381,7 +381,7 @@ mod tests {
             "{} labels ({dropped} dropped), {valid} valid waypoints",
             labels.len()
         );
-        assert_eq!((labels.len(), valid), (9, 54));
-        assert_eq!(fingerprint(&labels), 0xabd6_9f54_0bda_0505);
+        assert_eq!((labels.len(), valid), (10, 60));
+        assert_eq!(fingerprint(&labels), 0xc7c9_67ab_be02_1fb2);
     }
 }

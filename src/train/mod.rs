@@ -95,15 +95,14 @@ impl TrainConfig {
     }
 
     /// The scenario of every training, validation and evaluation scene, apart from its seed:
-    /// the training warm-up, then long enough for `frames_per_scene` labelled frames.
+    /// the training warm-up, the front end's sweep history, then long enough for
+    /// `frames_per_scene` labelled frames (see [`SimConfig::scene_for_samples`]).
     pub fn scene_template(&self, frames_per_scene: usize) -> SimConfig {
-        let sweeps_per_frame = SimConfig::default().label_every_sweeps as f64;
-        let frame_s = sweeps_per_frame / SimConfig::default().lidar.rate_hz;
         SimConfig {
             warmup_s: self.train.scene_warmup_s,
-            duration_s: (frames_per_scene as f64 + 1.0) * frame_s,
             ..SimConfig::default()
         }
+        .scene_for_samples(self.perception.bev.max_sweeps, frames_per_scene)
     }
 }
 
