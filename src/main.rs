@@ -12,6 +12,7 @@ use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::evaluation::{evaluate_split, SplitEval};
 use interaction_transformer::frontend::Frontend;
 use interaction_transformer::inference::{default_device, TrainedModel};
+use interaction_transformer::metrics::EvalRegion;
 use interaction_transformer::model::bench::{self, BenchConfig};
 use interaction_transformer::node::{run_node, NodeArgs};
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
@@ -141,6 +142,10 @@ enum Command {
         /// `test` or `test-interact` (`val` also works).
         #[arg(long, value_parser = parse_split)]
         split: Split,
+        /// Where actors count: `nuscenes` (within 50 m of the ego) or `atg4d` (ahead of it,
+        /// within 100 m).
+        #[arg(long, default_value = "nuscenes", value_parser = parse_region)]
+        region: EvalRegion,
         /// The split's first this many scenes.
         #[arg(long, default_value_t = 10)]
         scenes: usize,
@@ -254,6 +259,14 @@ enum Dataset {
         #[arg(long)]
         no_camera: bool,
     },
+}
+
+fn parse_region(name: &str) -> Result<EvalRegion, String> {
+    match name {
+        "nuscenes" => Ok(EvalRegion::NUSCENES),
+        "atg4d" => Ok(EvalRegion::ATG4D),
+        _ => Err(format!("`{name}` is not a region: nuscenes or atg4d")),
+    }
 }
 
 fn parse_split(name: &str) -> Result<Split, String> {
@@ -521,18 +534,20 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
         Command::Eval {
             weights,
             split,
+            region,
             scenes,
             frames_per_scene,
             json,
             markdown,
         } => {
             let model = TrainedModel::load(&weights, &default_device())?;
-            let options = SplitEval {
+            let mut options = SplitEval {
                 split,
                 scenes,
                 frames_per_scene,
                 ..SplitEval::default()
             };
+            options.metrics.region = region;
             let result = evaluate_split(&model, &options, true)?;
             print!("{result}");
             let write = |path: &PathBuf, text: String| {

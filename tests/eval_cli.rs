@@ -162,7 +162,8 @@ fn eval_and_render_run_tiny_trained_weights() {
     let markdown = std::fs::read_to_string(&markdown).unwrap();
     assert!(markdown.contains("| AP (%) IoU0.5 | AP (%) IoU0.7 | ADE (cm) recall0.7 |"));
 
-    // The interact split: the same scenes, only frames near blocking events are scored.
+    // The interact split: the same scenes, only frames near blocking events are scored; here
+    // in the ATG4D region.
     let interact = dir.path().join("interact.json");
     let output = itx(&[
         "eval",
@@ -170,6 +171,8 @@ fn eval_and_render_run_tiny_trained_weights() {
         weights,
         "--split",
         "test-interact",
+        "--region",
+        "atg4d",
         "--scenes",
         "1",
         "--frames-per-scene",
@@ -180,6 +183,7 @@ fn eval_and_render_run_tiny_trained_weights() {
     assert!(output.status.success());
     let result = read_json(&interact);
     assert_eq!(result["interact_only"], true);
+    assert_eq!(result["report"]["region"]["Front"]["range_m"], 100.0);
     assert_eq!(result["frames_simulated"], 3);
     let evaluated = result["frames_evaluated"].as_u64().unwrap();
     assert!(evaluated <= 3);
@@ -216,6 +220,7 @@ fn eval_and_render_run_tiny_trained_weights() {
         (&["--split", "test", "--scenes", "0"][..], "0 scenes"),
         (&["--split", "test", "--scenes", "501"][..], "501 scenes"),
         (&["--split", "nowhere"][..], "not a split"),
+        (&["--split", "test", "--region", "mars"][..], "not a region"),
     ] {
         let mut all = vec!["eval", "--weights", weights];
         all.extend_from_slice(args);
