@@ -49,11 +49,12 @@ netns_test!(bag_played_onto_dds_is_processed_sweep_by_sweep, domain 41, {
         ros2_client::QosProfile::subscription_default().reliability_best_effort(),
     );
 
-    // Half speed (sweeps 100 ms apart), so a loaded 2-core test machine processes each one
-    // before the next arrives; at full speed a slow frame makes the next sweep supersede
-    // the one waiting (the faults test covers that).
+    // Quarter speed (sweeps 200 ms apart), so a 2-core test machine running the other DDS
+    // tests' models beside this one processes each sweep before the next arrives (at half
+    // speed one was superseded under such load); at full speed a slow frame makes the next
+    // sweep supersede the one waiting (the faults test covers that).
     let options = PlayOptions {
-        rate: 0.5,
+        rate: 0.25,
         clock: true,
         delay_s: 2.0,
         ..Default::default()
