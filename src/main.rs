@@ -180,6 +180,9 @@ enum Command {
         /// Folder for `frame_NNNN.png`.
         #[arg(long)]
         out: PathBuf,
+        /// Draw detections scoring at least this.
+        #[arg(long, default_value_t = RenderConfig::default().min_score)]
+        min_score: f32,
     },
     /// Run the ROS 2 node; takes ROS arguments (`--ros-args -r __ns:=/perception -p key:=value
     /// --params-file params/node.yaml`).
@@ -568,6 +571,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             scene,
             frames,
             out,
+            min_score,
         } => {
             let device = default_device();
             let model = TrainedModel::load(&weights, &device)?;
@@ -579,7 +583,10 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 split,
                 scene,
                 frames,
-                style: RenderConfig::default(),
+                style: RenderConfig {
+                    min_score,
+                    ..RenderConfig::default()
+                },
             };
             let written = render_scene(&models, &options, &out)?;
             println!("wrote {} frames to {}", written.len(), out.display());
