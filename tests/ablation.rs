@@ -453,3 +453,39 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
     assert!(!text.contains("PLACEHOLDER") && text.contains("| `single_stage`"));
     assert_eq!(text.matches(ablation::report::BEGIN_MARKER).count(), 1);
 }
+
+#[test]
+fn variants_trained_on_another_base_with_the_same_config_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = trained_base(&dir.path().join("base"));
+    let out = dir.path().join("ablation");
+    let options = AblationOptions {
+        steps: 2,
+        only: Some("single_stage".into()),
+        eval: None,
+        progress: false,
+    };
+    ablation::run(&base, &out, &options).unwrap();
+
+    // The same config stopped at its step-2 checkpoint: other weights, the same config.json.
+    let other_dir = dir.path().join("other");
+    let perception = tiny_perception();
+    let config = TrainConfig::new(tiny_model(perception.bev.clone()), perception, tiny_train());
+    let halfway = RunOptions {
+        max_steps: Some(2),
+        ..RunOptions::default()
+    };
+    train::run(&config, &Device::flex(), &other_dir, halfway).unwrap();
+    let other = TrainedModel::load(&other_dir, &Device::flex()).unwrap();
+    assert_eq!(format!("{:?}", other.config()), format!("{:?}", base.config()));
+    assert!(!other.net().same_detector(base.net()));
+    let variant = TrainedModel::load(&out.join("single_stage"), &Device::flex()).unwrap();
+    assert!(variant.net().same_detector(base.net()));
+
+    assert!(matches!(
+        ablation::run(&other, &out, &options),
+        Err(AblationError::OtherBase { .. })
+    ));
+    let again = ablation::run(&base, &out, &options).unwrap();
+    assert_eq!(again.runs[0].started_at, 2, "finished, skipped");
+}

@@ -384,6 +384,11 @@ pub enum AblationError {
         variant: String,
         source: Box<TrainError>,
     },
+    #[error(
+        "{folder}: variant `{variant}` was trained on another base model's detector (remove it \
+         or pick another output folder)"
+    )]
+    OtherBase { folder: PathBuf, variant: String },
     #[error("evaluating {what}: {reason}")]
     Evaluation { what: String, reason: String },
 }
@@ -490,6 +495,20 @@ fn train(
                 && TrainConfig::load(&saved_path).is_ok_and(|saved| same_json(&saved, &wanted));
             if !same || step > settings.steps {
                 return Err(AblationError::ConfigChanged {
+                    folder,
+                    variant: variant.name.to_owned(),
+                });
+            }
+            // The config names the base's settings, not its weights: a retrained base model
+            // with the same config would otherwise reuse variants of the old detector.
+            let saved = TrainedModel::load(&folder, base.device()).map_err(|e| {
+                failed(variant)(TrainError::Checkpoint {
+                    path: folder.clone(),
+                    reason: e.to_string(),
+                })
+            })?;
+            if !saved.net().same_detector(base.net()) {
+                return Err(AblationError::OtherBase {
                     folder,
                     variant: variant.name.to_owned(),
                 });

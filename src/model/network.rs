@@ -15,6 +15,8 @@ use std::time::Instant;
 
 use burn::config::Config;
 use burn::module::Module;
+use burn::store::bridge::to_data;
+use burn::store::ModuleSnapshot;
 use burn::tensor::{Device, Tensor, TensorData};
 use thiserror::Error;
 
@@ -433,6 +435,26 @@ impl InteractionTransformerNet {
                 ..found.times
             },
         })
+    }
+
+    /// Whether `other`'s detector has this one's config and exactly its weights and running
+    /// statistics: a frozen-detector variant belongs to the base model it was trained on.
+    pub fn same_detector(&self, other: &Self) -> bool {
+        fn bits(detector: &Detector) -> Vec<(String, Option<Vec<u32>>)> {
+            detector
+                .collect(None, None, false)
+                .into_iter()
+                .map(|t| {
+                    let values = to_data(&t).ok().and_then(|d| d.try_to_vec::<f32>().ok());
+                    (
+                        t.name.clone(),
+                        values.map(|v| v.iter().map(|x| x.to_bits()).collect()),
+                    )
+                })
+                .collect()
+        }
+        self.config.detector == other.config.detector
+            && bits(&self.detector) == bits(&other.detector)
     }
 
     /// The detector's half of [`Self::infer`]: features and decoded detections of one BEV
