@@ -82,10 +82,12 @@ netns_test!(faults_are_counted_and_the_node_keeps_publishing, domain 42, {
     step();
     sweeps.publish(cloud(back_ns + 300 * MS, "lidar", 1000)).unwrap();
     step();
-    // 7. A burst far faster than processing: the newest sweep wins.
+    // 7. A burst far faster than processing: the newest sweep wins. Sweeps of 5000 points
+    // (80 kB) keep the burst within loopback's buffers: with 60 000 points (1 MB each, 25 MB
+    // in all) best effort lost the burst's last sweep on a busy machine now and then.
     let burst: Vec<i64> = (0..25).map(|i| back_ns + 400 * MS + i * 20 * MS).collect();
     for &stamp_ns in &burst {
-        sweeps.publish(cloud(stamp_ns, "lidar", 60_000)).unwrap();
+        sweeps.publish(cloud(stamp_ns, "lidar", 5_000)).unwrap();
     }
     let last = Time::from_nanos(*burst.last().unwrap());
     let published = processed.wait_for(Duration::from_secs(10), |p| p.iter().any(|m| m.stamp == last));
