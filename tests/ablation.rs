@@ -477,7 +477,10 @@ fn variants_trained_on_another_base_with_the_same_config_are_refused() {
     };
     train::run(&config, &Device::flex(), &other_dir, halfway).unwrap();
     let other = TrainedModel::load(&other_dir, &Device::flex()).unwrap();
-    assert_eq!(format!("{:?}", other.config()), format!("{:?}", base.config()));
+    assert_eq!(
+        format!("{:?}", other.config()),
+        format!("{:?}", base.config())
+    );
     assert!(!other.net().same_detector(base.net()));
     let variant = TrainedModel::load(&out.join("single_stage"), &Device::flex()).unwrap();
     assert!(variant.net().same_detector(base.net()));

@@ -18,6 +18,7 @@ use interaction_transformer::model::bev_backbone::BevBackboneConfig;
 use interaction_transformer::model::continuous_fusion::occupied_cell_heights;
 use interaction_transformer::model::detection_targets::TargetConfig;
 use interaction_transformer::model::image_stream::ImageStreamConfig;
+use interaction_transformer::model::init_seeded;
 use interaction_transformer::model::{
     decode_detections, ActorLabel, CameraBatch, CameraView, DetectionTargets, Detector,
     DetectorConfig, FusionError, FusionGeometry, FusionSample, ResNetWeightsError,
@@ -122,9 +123,8 @@ fn a_tiny_detector_overfits_a_tiny_batch_and_reloads_exactly() {
     let device = default_device().autodiff();
     // A fixed initialisation: the check below asks for boxes good to IoU 0.5 after 60 steps,
     // which some random draws reach later than others.
-    device.seed(1);
     let config = tiny_config(4);
-    let mut model = config.init(&device).expect("valid config");
+    let mut model = init_seeded(&device, 1, || config.init(&device)).expect("valid config");
     let (bev, labels) = scene();
     let input = Tensor::<4>::from_data(TensorData::new(bev, [2, 4, 32, 32]), &device);
     let targets = DetectionTargets::build(&labels, &grid(), 4, &config.targets)
@@ -211,7 +211,6 @@ fn camera_from_base() -> Isometry3<f64> {
 #[test]
 fn the_camera_path_fuses_and_trains_the_image_stream() {
     let device = default_device().autodiff();
-    device.seed(2);
     let voxelizer = VoxelizerConfig {
         grid: grid(),
         max_sweeps: 1,
@@ -257,7 +256,7 @@ fn the_camera_path_fuses_and_trains_the_image_stream() {
     );
     let geometry = geometry.to_tensors(&device);
 
-    let mut model: Detector = config.init(&device).unwrap();
+    let mut model: Detector = init_seeded(&device, 2, || config.init(&device)).unwrap();
     assert!(model.has_image_stream());
     let input = Tensor::<4>::from_data(TensorData::new(data, [1, channels, 32, 32]), &device);
     // 64 px, so that layer4 (stride 32) is 2 × 2: at 1 × 1 its batch norm would zero the

@@ -11,7 +11,7 @@ use interaction_transformer::model::prediction::{
     InteractionConfig, InteractionTransformerConfig, PredictionError, PredictorConfig,
     RelativeEmbeddingConfig, RelativeFrame, ResBlockConfig, SecondStageConfig, SocialPoolConfig,
 };
-use interaction_transformer::model::Detection;
+use interaction_transformer::model::{init_seeded, Detection};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 
 const D_F: usize = 8;
@@ -248,17 +248,18 @@ fn actor_frame_model_is_invariant_to_moving_the_scene_and_global_frame_is_not() 
     let features = random([1, 4, D_F], 3, &device);
 
     for frame in [RelativeFrame::Actor, RelativeFrame::Global] {
-        device.seed(11);
-        let embedding = RelativeEmbeddingConfig::new()
-            .with_actor_frame(frame == RelativeFrame::Actor)
-            .init(&device);
+        let embedding = init_seeded(&device, 11, || {
+            RelativeEmbeddingConfig::new()
+                .with_actor_frame(frame == RelativeFrame::Actor)
+                .init(&device)
+        });
         let r = |a: &ActorBatch| to_vec(embedding.forward(a.poses(), a.sizes()));
         let r_diff = max_abs_diff(&r(&original), &r(&moved));
 
-        device.seed(5);
-        let model = two_stage(transformer(frame), true, true)
-            .init(&device)
-            .unwrap();
+        let model = init_seeded(&device, 5, || {
+            two_stage(transformer(frame), true, true).init(&device)
+        })
+        .unwrap();
         let run = |a: &ActorBatch| model.forward_features(features.clone(), a).unwrap();
         let (out, out_moved) = (run(&original), run(&moved));
         let proposal_diff = max_abs_diff(

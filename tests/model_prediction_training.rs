@@ -13,7 +13,7 @@ use interaction_transformer::model::prediction::{
     PredictionLossConfig, PredictionTargets, PredictorConfig, RelativeFrame, SecondStageConfig,
     TrajectoryPredictor,
 };
-use interaction_transformer::model::{ActorLabel, Detection};
+use interaction_transformer::model::{init_seeded, ActorLabel, Detection};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 
 const D_F: usize = 8;
@@ -125,7 +125,6 @@ fn tiny_batch(device: &Device) -> (ActorBatch, Vec<Vec<ActorLabel>>) {
 #[test]
 fn a_tiny_model_overfits_a_tiny_batch() {
     let device = default_device().autodiff();
-    device.seed(1);
     let mut rng = StdRng::seed_from_u64(2);
     let feature_map = random_tensor([2, D_F, 8, 8], &mut rng, &device);
     let (actors, labels) = tiny_batch(&device);
@@ -133,7 +132,7 @@ fn a_tiny_model_overfits_a_tiny_batch() {
     let targets = PredictionTargets::new(&actors, &labels, &loss_config, &device).unwrap();
     assert_eq!(targets.associated_count(), 5);
 
-    let mut model = tiny_paper_model().init(&device).unwrap();
+    let mut model = init_seeded(&device, 1, || tiny_paper_model().init(&device)).unwrap();
     let mut optim = AdamConfig::new().init();
     let mut losses = Vec::new();
     for _ in 0..250 {
@@ -173,11 +172,10 @@ fn a_tiny_model_overfits_a_tiny_batch() {
 #[test]
 fn save_then_load_gives_identical_outputs() {
     let device = default_device();
-    device.seed(3);
     let mut rng = StdRng::seed_from_u64(4);
     let feature_map = random_tensor([2, D_F, 8, 8], &mut rng, &device);
     let (actors, _) = tiny_batch(&device);
-    let model = tiny_paper_model().init(&device).unwrap();
+    let model = init_seeded(&device, 3, || tiny_paper_model().init(&device)).unwrap();
     let before = model
         .forward(feature_map.clone(), &grid(), &actors)
         .unwrap();
@@ -185,8 +183,8 @@ fn save_then_load_gives_identical_outputs() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("predictor.bpk");
     model.save_file(&path).unwrap();
-    device.seed(99);
-    let fresh: TrajectoryPredictor = tiny_paper_model().init(&device).unwrap();
+    let fresh: TrajectoryPredictor =
+        init_seeded(&device, 99, || tiny_paper_model().init(&device)).unwrap();
     let fresh_out = fresh
         .forward(feature_map.clone(), &grid(), &actors)
         .unwrap();
@@ -292,7 +290,6 @@ fn far_and_near_attention(
 /// scenes; returns the (far, near) attention before and after.
 fn train_interaction_model(frame: RelativeFrame) -> ((f32, f32), (f32, f32)) {
     let device = default_device().autodiff();
-    device.seed(21);
     let mut rng = StdRng::seed_from_u64(22);
     let transformer = InteractionTransformerConfig::new(D_F)
         .with_d_key(8)
@@ -306,7 +303,7 @@ fn train_interaction_model(frame: RelativeFrame) -> ((f32, f32), (f32, f32)) {
                 .with_recurrent(false)
                 .with_refine(false),
         ));
-    let mut model = config.init(&device).unwrap();
+    let mut model = init_seeded(&device, 21, || config.init(&device)).unwrap();
     let loss_config = PredictionLossConfig::new()
         .with_horizon_steps(2)
         .with_collision_loss(false);

@@ -206,8 +206,9 @@ fn sigmoid_and_softmax_attention_match_a_hand_evaluation_on_three_actors() {
         AttentionNormalization::Sigmoid,
         AttentionNormalization::Softmax,
     ] {
-        device.seed(7);
-        let t = config().with_normalization(normalization).init(&device);
+        let t = crate::model::init_seeded(&device, 7, || {
+            config().with_normalization(normalization).init(&device)
+        });
         let out = run(&t, &detections(0, &ACTORS), 1, features(3), &device);
         let (weights, outputs) = reference(&t, &ACTORS, &features(3));
         let attention = to_vec(out.attention.unwrap());
