@@ -7,6 +7,8 @@
 //! "to remove the variation caused by the ground slope"). Each sweep fills its own block of Z
 //! channels, newest first ("concatenating their voxel representations along the Z axis"),
 //! and the map's `road` and `lane` rasters follow as two more channels.
+//! The detector reads the summed weights through ln(1 + v)
+//! ([`BevBackboneConfig::log_input`](crate::model::bev_backbone::BevBackboneConfig)).
 //!
 //! Output layout: `[C, H, W]` row-major f32 with C = max_sweeps · z_bins (+ 2 map channels),
 //! H and W as in [`BevGeometry`]. Channel `s · z_bins + k` is sweep `s` (0 = newest), Z bin `k`

@@ -238,6 +238,13 @@ pub struct BevBackboneConfig {
     pub output_stride: usize,
     /// Channels of the output map.
     pub output_channels: usize,
+    /// Read each input value v as ln(1 + v). The voxel features are summed point weights
+    /// (§III-A): a few hundredths on a far car, tens on the road beside the sensor. Compressing
+    /// them keeps the dense near range from dominating the first layer's statistics and
+    /// gradients, while an empty voxel stays 0 and the map channels' 0/1 stay ordered. Off by
+    /// default so configs saved before it existed load as they were trained; both presets set it.
+    #[config(default = false)]
+    pub log_input: bool,
 }
 
 /// The BEV stream: stem, stages, FPN fusion at the output stride.
@@ -250,6 +257,7 @@ pub struct BevBackbone {
     smooth: ConvBn,
     /// Index of the first stage that is fused.
     first_fused: usize,
+    log_input: bool,
 }
 
 impl BevBackboneConfig {
@@ -341,6 +349,7 @@ impl BevBackboneConfig {
             laterals,
             smooth: self.smooth().init(device),
             first_fused,
+            log_input: self.log_input,
         }
     }
 
@@ -377,6 +386,7 @@ impl BevBackboneConfig {
 impl BevBackbone {
     /// `bev`: `[B, C, H, W]` → features `[B, output_channels, H/s, W/s]`.
     pub fn forward(&self, bev: Tensor<4>) -> Tensor<4> {
+        let bev = if self.log_input { bev.log1p() } else { bev };
         let mut x = self.stem.forward(bev); // [B, C_stem, H/stem_stride, W/stem_stride]
         let mut fused = Vec::with_capacity(self.laterals.len());
         for (i, stage) in self.stages.iter().enumerate() {
@@ -406,5 +416,25 @@ mod tests {
         // c = 8, b = 4 on 2 × 3: reduce 2·8·12·6, two 3×3 2·4·4·9·6 each, project 2·12·8·6.
         let flops = InceptionBlockConfig::new(8).flops([2, 3]);
         assert_eq!(flops, 1152 + 2 * 1728 + 1152);
+    }
+
+    #[test]
+    fn log_input_reads_each_value_as_ln_1_plus_v() {
+        use burn::tensor::{Distribution, Tolerance};
+        let device = Device::default();
+        let config = BevBackboneConfig::new(3, 4, 2, vec![4, 8], vec![1, 1], 4, 4);
+        let plain = super::super::init_seeded(&device, 7, || config.init(&device));
+        let mut compressing = plain.clone();
+        compressing.log_input = true;
+        let counts = Tensor::<4>::random([1, 3, 16, 16], Distribution::Uniform(0.0, 40.0), &device);
+        let expected = plain.forward(counts.clone().log1p());
+        let got = compressing.forward(counts.clone());
+        got.into_data()
+            .assert_approx_eq::<f32>(&expected.into_data(), Tolerance::default());
+        // Not a no-op: the raw counts give another output.
+        let change = (plain.forward(counts.clone()) - compressing.forward(counts))
+            .abs()
+            .max();
+        assert!(change.into_scalar::<f32>() > 1e-3);
     }
 }

@@ -71,7 +71,8 @@ impl DetectorConfig {
                 vec![1; 4],
                 4,
                 64,
-            ),
+            )
+            .with_log_input(true),
             64,
         )
         .with_targets(TargetConfig::new().with_positive_radius_m(2.0))
@@ -90,7 +91,8 @@ impl DetectorConfig {
                 vec![2, 4, 6, 4],
                 4,
                 128,
-            ),
+            )
+            .with_log_input(true),
             128,
         )
         .with_image(Some(ImageStreamConfig::new().with_output_channels(128)))
