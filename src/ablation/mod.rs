@@ -26,8 +26,8 @@ use crate::train::{
 };
 pub use report::{AblationEval, AblationResults};
 
-/// Steps every variant trains by default: the 12 variants train in about 20 min on two CPU
-/// cores (10 min 24 s at 300 steps, measured).
+/// Steps every variant trains by default: the 12 variants train in about 15 min on two CPU
+/// cores (14 min 32 s measured, after about a minute caching the frozen detector's outputs).
 pub const DEFAULT_STEPS: usize = 600;
 
 /// Largest variant `config.json` read back [bytes].
