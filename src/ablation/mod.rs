@@ -26,8 +26,8 @@ use crate::train::{
 };
 pub use report::{AblationEval, AblationResults};
 
-/// Steps every variant trains by default: the 12 variants train in about 15 min on two CPU
-/// cores (14 min 32 s measured, after about a minute caching the frozen detector's outputs).
+/// Steps every variant trains by default: the 12 variants train in 12–15 min on two CPU cores
+/// (measured), after about a minute caching the frozen detector's outputs.
 pub const DEFAULT_STEPS: usize = 600;
 
 /// Largest variant `config.json` read back [bytes].
