@@ -160,7 +160,7 @@ fn a_tiny_detector_overfits_a_tiny_batch_and_reloads_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("detector.bpk");
     trained.clone().save_file(&path).expect("save");
-    let fresh = config.init(&flex).unwrap();
+    let fresh = init_seeded(&flex, 0, || config.init(&flex)).unwrap();
     let fresh_out = floats(fresh.forward(input.clone(), None).head.into_data());
     assert_ne!(fresh_out, before);
     let loaded = fresh.try_load_file(&path).expect("load");
@@ -388,7 +388,7 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
     let shapes = torchvision_shapes(2);
     let written = write_safetensors(&path, &shapes);
 
-    let detector = config.init(&device).unwrap();
+    let detector = init_seeded(&device, 0, || config.init(&device)).unwrap();
     let untouched = named_params(&detector);
     let loaded = detector.with_imagenet_resnet18(&path).expect("weights fit");
     let params = named_params(&loaded);
@@ -419,7 +419,9 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
         .cloned()
         .collect();
     write_safetensors(&path, &missing);
-    let err = config.init(&device).unwrap().with_imagenet_resnet18(&path);
+    let err = init_seeded(&device, 0, || config.init(&device))
+        .unwrap()
+        .with_imagenet_resnet18(&path);
     match err {
         Err(ResNetWeightsError::Missing { missing, .. }) => {
             assert_eq!(missing, ["layer3.1.bn2.running_var"])
@@ -429,26 +431,28 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
     let mut wrong = shapes.clone();
     wrong[0].1 = vec![2, 3, 5, 5];
     write_safetensors(&path, &wrong);
-    let err = config.init(&device).unwrap().with_imagenet_resnet18(&path);
+    let err = init_seeded(&device, 0, || config.init(&device))
+        .unwrap()
+        .with_imagenet_resnet18(&path);
     assert!(
         matches!(err, Err(ResNetWeightsError::Mismatch { .. })),
         "{err:?}"
     );
     std::fs::write(&path, b"not a safetensors file").unwrap();
     assert!(matches!(
-        config.init(&device).unwrap().with_imagenet_resnet18(&path),
+        init_seeded(&device, 0, || config.init(&device))
+            .unwrap()
+            .with_imagenet_resnet18(&path),
         Err(ResNetWeightsError::Format { .. })
     ));
     assert!(matches!(
-        tiny_config(4)
-            .init(&device)
+        init_seeded(&device, 0, || tiny_config(4).init(&device))
             .unwrap()
             .with_imagenet_resnet18(&path),
         Err(ResNetWeightsError::NoImageStream)
     ));
     assert!(matches!(
-        config
-            .init(&device)
+        init_seeded(&device, 0, || config.init(&device))
             .unwrap()
             .with_imagenet_resnet18(&dir.path().join("absent.safetensors")),
         Err(ResNetWeightsError::Io { .. })
@@ -459,7 +463,7 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
 fn the_compact_detector_runs_a_full_frame() {
     let device = default_device();
     let config = DetectorConfig::compact(42);
-    let model = config.init(&device).unwrap();
+    let model = init_seeded(&device, 0, || config.init(&device)).unwrap();
     let geometry = BevGeometry {
         x_min_m: -20.0,
         x_max_m: 20.0,
