@@ -9,7 +9,7 @@ use interaction_transformer::boxes::BevBox;
 use interaction_transformer::inference::default_device;
 use interaction_transformer::model::bev_backbone::{BevBackboneConfig, InceptionBlockConfig};
 use interaction_transformer::model::detection::{
-    decode_box, decode_yaw, encode_box, encode_yaw, wrap_angle_rad, DecodeError,
+    decode_box, decode_yaw, encode_box, encode_yaw, vote_box, wrap_angle_rad, DecodeError,
 };
 use interaction_transformer::model::detection_head::DetectionHeadConfig;
 use interaction_transformer::model::detection_loss::{
@@ -279,6 +279,37 @@ fn oriented_nms_on_hand_built_boxes() {
     assert_eq!(kept[1].score, 0.4);
 }
 
+#[test]
+fn box_voting_averages_the_overlapping_candidates_by_score() {
+    let winner = bx(0.0, 0.0, 4.0, 2.0, 0.1);
+    // The same vehicle 0.4 m ahead, longer, its heading read from the other end and 0.2 rad off.
+    let ahead = bx(0.4, 0.0, 4.4, 2.0, wrap_angle_rad(0.3 - PI));
+    let beside = bx(0.0, 3.0, 4.0, 2.0, 0.1); // no overlap: no vote
+    assert!(ahead.iou(&winner) > 0.5 && beside.iou(&winner) == 0.0);
+    let candidates = [det(0, 0.8, winner), det(0, 0.2, ahead), det(0, 0.5, beside)];
+
+    let voted = vote_box(&winner, &candidates, 0.3);
+    assert!((voted.x_m - 0.08).abs() < 1e-5 && voted.y_m.abs() < 1e-6);
+    let length_m = (0.8 * 4.0f32.ln() + 0.2 * 4.4f32.ln()).exp();
+    assert!((voted.length_m - length_m).abs() < 1e-5 && (voted.width_m - 2.0).abs() < 1e-5);
+    // Headings average as (sin 2θ, cos 2θ): 2θ is 0.2 for the winner and 0.6 for the voter.
+    let yaw_rad = 0.5
+        * (0.8 * 0.2f32.sin() + 0.2 * 0.6f32.sin()).atan2(0.8 * 0.2f32.cos() + 0.2 * 0.6f32.cos());
+    assert!((voted.yaw_rad - yaw_rad).abs() < 1e-5, "{voted:?}");
+    // The winner's direction picks the half circle.
+    let reversed = BevBox {
+        yaw_rad: wrap_angle_rad(0.1 + PI),
+        ..winner
+    };
+    let voted_reversed = vote_box(&reversed, &[det(0, 0.8, reversed), det(0, 0.2, ahead)], 0.3);
+    assert!(wrap_angle_rad(voted_reversed.yaw_rad - yaw_rad - PI).abs() < 1e-5);
+
+    // A threshold above the voter's IoU leaves the winner alone.
+    let alone = vote_box(&winner, &candidates, 0.99);
+    assert!((alone.x_m - winner.x_m).abs() < 1e-6 && (alone.length_m - 4.0).abs() < 1e-5);
+    assert!((alone.yaw_rad - winner.yaw_rad).abs() < 1e-5);
+}
+
 /// Head output `[2, 8, 4, 4]` with every score at −10 and the given cells set.
 fn head_output(cells: &[(usize, usize, usize, f32, [f32; 7])], device: &Device) -> Tensor<4> {
     let mut data = vec![0.0f32; 2 * 8 * 16];
@@ -326,7 +357,8 @@ fn decoding_thresholds_offsets_and_suppresses() {
         ],
         &device,
     );
-    let detections = decode_detections(head.clone(), &grid, 4, &DecodeConfig::new()).unwrap();
+    let plain_nms = DecodeConfig::new().with_vote_iou_threshold(None);
+    let detections = decode_detections(head.clone(), &grid, 4, &plain_nms).unwrap();
     assert_eq!(detections.len(), 2, "{detections:?}");
     let (first, second) = (detections[0], detections[1]);
     assert_eq!((first.batch, second.batch), (0, 1));
@@ -339,17 +371,27 @@ fn decoding_thresholds_offsets_and_suppresses() {
         assert!(wrap_angle_rad(got.yaw_rad - want.yaw_rad).abs() < 1e-5);
     }
 
+    // By default the suppressed duplicate votes: x is the score-weighted mean of 3.3 and 3.5.
+    let voted = decode_detections(head.clone(), &grid, 4, &DecodeConfig::new()).unwrap();
+    let (s_first, s_dup) = (first.score, 1.0 / (1.0 + (-1.0f32).exp()));
+    let x_m = (s_first * 3.3 + s_dup * 3.5) / (s_first + s_dup);
+    assert_eq!(voted.len(), 2);
+    assert!((voted[0].bbox.x_m - x_m).abs() < 1e-5, "{voted:?}");
+    assert!((voted[0].bbox.y_m - 4.6).abs() < 1e-5);
+    assert!(
+        (voted[1].bbox.x_m - flipped.x_m).abs() < 1e-5,
+        "a lone box stays where it is"
+    );
+
     // Without NMS the duplicate survives; a candidate cap of 1 keeps only the best per sample.
-    let no_nms = DecodeConfig::new().with_nms_iou_threshold(1.0);
+    let no_nms = plain_nms.clone().with_nms_iou_threshold(1.0);
     assert_eq!(
         decode_detections(head.clone(), &grid, 4, &no_nms)
             .unwrap()
             .len(),
         3
     );
-    let capped = DecodeConfig::new()
-        .with_nms_iou_threshold(1.0)
-        .with_max_candidates(1);
+    let capped = no_nms.clone().with_max_candidates(1);
     let best = decode_detections(head.clone(), &grid, 4, &capped).unwrap();
     assert_eq!(best.iter().map(|d| d.score).collect::<Vec<_>>().len(), 2);
     assert!((best[0].score - first.score).abs() < 1e-6);
