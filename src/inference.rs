@@ -15,8 +15,8 @@ use thiserror::Error;
 
 use crate::config::PerceptionConfig;
 use crate::frontend::BevFrame;
-use crate::model::init_seeded;
 use crate::model::network::{Inference, InteractionTransformerNet};
+use crate::model::try_init_seeded;
 use crate::node::{ActorPredictor, CameraView, PredictError};
 use crate::ros::msgs::interaction_transformer_msgs::PredictedActor;
 use crate::train::TrainConfig;
@@ -89,7 +89,7 @@ impl TrainedModel {
         };
         // The initial weights are replaced by the file's; the seed only keeps other threads'
         // seeded initializations reproducible.
-        let net = init_seeded(device, 0, || config.model.init(device))
+        let net = try_init_seeded(device, 0, || config.model.init(device))
             .map_err(|e| invalid(&config_path, e.to_string()))?;
         let net = net
             .try_load_file(&weights)

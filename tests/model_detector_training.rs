@@ -18,7 +18,7 @@ use interaction_transformer::model::bev_backbone::BevBackboneConfig;
 use interaction_transformer::model::continuous_fusion::occupied_cell_heights;
 use interaction_transformer::model::detection_targets::TargetConfig;
 use interaction_transformer::model::image_stream::ImageStreamConfig;
-use interaction_transformer::model::init_seeded;
+use interaction_transformer::model::try_init_seeded;
 use interaction_transformer::model::{
     decode_detections, ActorLabel, CameraBatch, CameraView, DetectionTargets, Detector,
     DetectorConfig, FusionError, FusionGeometry, FusionSample, ResNetWeightsError,
@@ -124,7 +124,7 @@ fn a_tiny_detector_overfits_a_tiny_batch_and_reloads_exactly() {
     // A fixed initialisation: the check below asks for boxes good to IoU 0.5 after 60 steps,
     // which some random draws reach later than others.
     let config = tiny_config(4);
-    let mut model = init_seeded(&device, 1, || config.init(&device)).expect("valid config");
+    let mut model = try_init_seeded(&device, 1, || config.init(&device)).expect("valid config");
     let (bev, labels) = scene();
     let input = Tensor::<4>::from_data(TensorData::new(bev, [2, 4, 32, 32]), &device);
     let targets = DetectionTargets::build(&labels, &grid(), 4, &config.targets)
@@ -160,7 +160,7 @@ fn a_tiny_detector_overfits_a_tiny_batch_and_reloads_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("detector.bpk");
     trained.clone().save_file(&path).expect("save");
-    let fresh = init_seeded(&flex, 0, || config.init(&flex)).unwrap();
+    let fresh = try_init_seeded(&flex, 0, || config.init(&flex)).unwrap();
     let fresh_out = floats(fresh.forward(input.clone(), None).head.into_data());
     assert_ne!(fresh_out, before);
     let loaded = fresh.try_load_file(&path).expect("load");
@@ -256,7 +256,7 @@ fn the_camera_path_fuses_and_trains_the_image_stream() {
     );
     let geometry = geometry.to_tensors(&device);
 
-    let mut model: Detector = init_seeded(&device, 2, || config.init(&device)).unwrap();
+    let mut model: Detector = try_init_seeded(&device, 2, || config.init(&device)).unwrap();
     assert!(model.has_image_stream());
     let input = Tensor::<4>::from_data(TensorData::new(data, [1, channels, 32, 32]), &device);
     // 64 px, so that layer4 (stride 32) is 2 × 2: at 1 × 1 its batch norm would zero the
@@ -388,7 +388,7 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
     let shapes = torchvision_shapes(2);
     let written = write_safetensors(&path, &shapes);
 
-    let detector = init_seeded(&device, 0, || config.init(&device)).unwrap();
+    let detector = try_init_seeded(&device, 0, || config.init(&device)).unwrap();
     let untouched = named_params(&detector);
     let loaded = detector.with_imagenet_resnet18(&path).expect("weights fit");
     let params = named_params(&loaded);
@@ -419,7 +419,7 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
         .cloned()
         .collect();
     write_safetensors(&path, &missing);
-    let err = init_seeded(&device, 0, || config.init(&device))
+    let err = try_init_seeded(&device, 0, || config.init(&device))
         .unwrap()
         .with_imagenet_resnet18(&path);
     match err {
@@ -431,7 +431,7 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
     let mut wrong = shapes.clone();
     wrong[0].1 = vec![2, 3, 5, 5];
     write_safetensors(&path, &wrong);
-    let err = init_seeded(&device, 0, || config.init(&device))
+    let err = try_init_seeded(&device, 0, || config.init(&device))
         .unwrap()
         .with_imagenet_resnet18(&path);
     assert!(
@@ -440,19 +440,19 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
     );
     std::fs::write(&path, b"not a safetensors file").unwrap();
     assert!(matches!(
-        init_seeded(&device, 0, || config.init(&device))
+        try_init_seeded(&device, 0, || config.init(&device))
             .unwrap()
             .with_imagenet_resnet18(&path),
         Err(ResNetWeightsError::Format { .. })
     ));
     assert!(matches!(
-        init_seeded(&device, 0, || tiny_config(4).init(&device))
+        try_init_seeded(&device, 0, || tiny_config(4).init(&device))
             .unwrap()
             .with_imagenet_resnet18(&path),
         Err(ResNetWeightsError::NoImageStream)
     ));
     assert!(matches!(
-        init_seeded(&device, 0, || config.init(&device))
+        try_init_seeded(&device, 0, || config.init(&device))
             .unwrap()
             .with_imagenet_resnet18(&dir.path().join("absent.safetensors")),
         Err(ResNetWeightsError::Io { .. })
@@ -463,7 +463,7 @@ fn torchvision_resnet18_weights_land_where_their_names_say() {
 fn the_compact_detector_runs_a_full_frame() {
     let device = default_device();
     let config = DetectorConfig::compact(42);
-    let model = init_seeded(&device, 0, || config.init(&device)).unwrap();
+    let model = try_init_seeded(&device, 0, || config.init(&device)).unwrap();
     let geometry = BevGeometry {
         x_min_m: -20.0,
         x_max_m: 20.0,

@@ -11,7 +11,7 @@ use interaction_transformer::model::prediction::{
     InteractionConfig, InteractionTransformerConfig, PredictionError, PredictorConfig,
     RelativeEmbeddingConfig, RelativeFrame, ResBlockConfig, SecondStageConfig, SocialPoolConfig,
 };
-use interaction_transformer::model::{init_seeded, Detection};
+use interaction_transformer::model::{init_seeded, try_init_seeded, Detection};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 
 const D_F: usize = 8;
@@ -147,7 +147,7 @@ fn every_ablation_gives_the_documented_shapes() {
         (PredictorConfig::paper(D_F), true, T + 1),
     ];
     for (config, has_refine, passes) in cases {
-        let model = init_seeded(&device, 0, || config.init(&device)).unwrap();
+        let model = try_init_seeded(&device, 0, || config.init(&device)).unwrap();
         let out = model
             .forward(feature_map.clone(), &grid(), &actors)
             .unwrap();
@@ -189,7 +189,7 @@ fn bad_configs_and_shapes_are_typed_errors() {
         InteractionConfig::SocialPool(SocialPoolConfig::new(D_F).with_radius_m(f32::NAN));
     assert!(reject(two_stage(no_radius, true, true)));
 
-    let model = init_seeded(&device, 0, || PredictorConfig::paper(D_F).init(&device)).unwrap();
+    let model = try_init_seeded(&device, 0, || PredictorConfig::paper(D_F).init(&device)).unwrap();
     let actors =
         ActorBatch::from_detections(&[det(0, 0.0, 0.0, 0.0)], 1, ActorLimits::default(), &device)
             .unwrap();
@@ -256,7 +256,7 @@ fn actor_frame_model_is_invariant_to_moving_the_scene_and_global_frame_is_not() 
         let r = |a: &ActorBatch| to_vec(embedding.forward(a.poses(), a.sizes()));
         let r_diff = max_abs_diff(&r(&original), &r(&moved));
 
-        let model = init_seeded(&device, 5, || {
+        let model = try_init_seeded(&device, 5, || {
             two_stage(transformer(frame), true, true).init(&device)
         })
         .unwrap();
@@ -305,7 +305,7 @@ fn actor_frame_model_is_invariant_to_moving_the_scene_and_global_frame_is_not() 
 #[test]
 fn padded_slots_do_not_change_real_actors_through_the_recurrent_loop() {
     let device = default_device();
-    let model = init_seeded(&device, 0, || PredictorConfig::paper(D_F).init(&device)).unwrap();
+    let model = try_init_seeded(&device, 0, || PredictorConfig::paper(D_F).init(&device)).unwrap();
     let scene = moved_scene(0.0, (0.0, 0.0));
     let alone =
         ActorBatch::from_detections(&scene[..2], 1, ActorLimits::default(), &device).unwrap();

@@ -13,7 +13,7 @@ use interaction_transformer::model::prediction::{
     PredictionLossConfig, PredictionTargets, PredictorConfig, RelativeFrame, SecondStageConfig,
     TrajectoryPredictor,
 };
-use interaction_transformer::model::{init_seeded, ActorLabel, Detection};
+use interaction_transformer::model::{try_init_seeded, ActorLabel, Detection};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 
 const D_F: usize = 8;
@@ -132,7 +132,7 @@ fn a_tiny_model_overfits_a_tiny_batch() {
     let targets = PredictionTargets::new(&actors, &labels, &loss_config, &device).unwrap();
     assert_eq!(targets.associated_count(), 5);
 
-    let mut model = init_seeded(&device, 1, || tiny_paper_model().init(&device)).unwrap();
+    let mut model = try_init_seeded(&device, 1, || tiny_paper_model().init(&device)).unwrap();
     let mut optim = AdamConfig::new().init();
     let mut losses = Vec::new();
     for _ in 0..250 {
@@ -175,7 +175,7 @@ fn save_then_load_gives_identical_outputs() {
     let mut rng = StdRng::seed_from_u64(4);
     let feature_map = random_tensor([2, D_F, 8, 8], &mut rng, &device);
     let (actors, _) = tiny_batch(&device);
-    let model = init_seeded(&device, 3, || tiny_paper_model().init(&device)).unwrap();
+    let model = try_init_seeded(&device, 3, || tiny_paper_model().init(&device)).unwrap();
     let before = model
         .forward(feature_map.clone(), &grid(), &actors)
         .unwrap();
@@ -184,7 +184,7 @@ fn save_then_load_gives_identical_outputs() {
     let path = dir.path().join("predictor.bpk");
     model.save_file(&path).unwrap();
     let fresh: TrajectoryPredictor =
-        init_seeded(&device, 99, || tiny_paper_model().init(&device)).unwrap();
+        try_init_seeded(&device, 99, || tiny_paper_model().init(&device)).unwrap();
     let fresh_out = fresh
         .forward(feature_map.clone(), &grid(), &actors)
         .unwrap();
@@ -303,7 +303,7 @@ fn train_interaction_model(frame: RelativeFrame) -> ((f32, f32), (f32, f32)) {
                 .with_recurrent(false)
                 .with_refine(false),
         ));
-    let mut model = init_seeded(&device, 21, || config.init(&device)).unwrap();
+    let mut model = try_init_seeded(&device, 21, || config.init(&device)).unwrap();
     let loss_config = PredictionLossConfig::new()
         .with_horizon_steps(2)
         .with_collision_loss(false);

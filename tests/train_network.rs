@@ -12,8 +12,8 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::Device;
 use interaction_transformer::bev::{BevGeometry, BevTensor};
 use interaction_transformer::inference::default_device;
-use interaction_transformer::model::init_seeded;
 use interaction_transformer::model::network::ActorSource;
+use interaction_transformer::model::try_init_seeded;
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::geometry_msgs::{Point, Pose, Quaternion};
 use interaction_transformer::ros::msgs::interaction_transformer_msgs::{
@@ -148,7 +148,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
 
     let device = default_device().autodiff();
     let config = tiny_model(tiny_perception().bev);
-    let mut model = init_seeded(&device, 1, || config.init(&device)).unwrap();
+    let mut model = try_init_seeded(&device, 1, || config.init(&device)).unwrap();
     let refs: Vec<&Example> = examples.iter().collect();
     let batch = stack(&refs, model.input_shape(), &device).unwrap();
     let mut optimizer = AdamConfig::new().init();
@@ -211,7 +211,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("net.bpk");
     trained.clone().save_file(&path).unwrap();
-    let fresh = init_seeded(&flex, 2, || config.init(&flex)).unwrap();
+    let fresh = try_init_seeded(&flex, 2, || config.init(&flex)).unwrap();
     assert_ne!(fresh.infer(&frame, &flex).unwrap().actors, inference.actors);
     let loaded = fresh.try_load_file(&path).unwrap();
     assert_eq!(
@@ -354,7 +354,7 @@ fn detections_and_missed_labels_stay_within_the_actor_limit() {
     let device = Device::flex().autodiff();
     let limit = 4;
     let config = tiny_model(tiny_perception().bev).with_max_actors_per_sample(limit);
-    let model = init_seeded(&device, 3, || config.init(&device)).unwrap();
+    let model = try_init_seeded(&device, 3, || config.init(&device)).unwrap();
     let refs: Vec<&Example> = examples.iter().collect();
     let mut batch = stack(&refs, model.input_shape(), &device).unwrap();
     // More labels than the limit in the first sample: the labels themselves are capped too.

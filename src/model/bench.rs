@@ -11,7 +11,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use super::network::{ModelConfig, NetError};
 use super::prediction::{InteractionConfig, PredictorConfig, WAYPOINT_PARAMS};
-use super::{init_seeded, Detection};
+use super::{try_init_seeded, Detection};
 use crate::boxes::BevBox;
 use crate::config::PerceptionConfig;
 use crate::frontend::Frontend;
@@ -233,7 +233,7 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
             "model and front end use different BEV inputs".into(),
         ));
     }
-    let net = init_seeded(device, config.scene.seed, || config.model.init(device))?;
+    let net = try_init_seeded(device, config.scene.seed, || config.model.init(device))?;
     let sample = TrainingSamples::new(config.scene.clone(), false)
         .map_err(|source| DataError::sim(config.scene.seed, source))?
         .next()

@@ -423,7 +423,10 @@ mod tests {
         use burn::tensor::{Distribution, Tolerance};
         let device = Device::default();
         let config = BevBackboneConfig::new(3, 4, 2, vec![4, 8], vec![1, 1], 4, 4);
-        let plain = super::super::init_seeded(&device, 7, || config.init(&device));
+        // Some draws leave this 4-channel network's output constant (every ReLU dead on
+        // these inputs), which would make both checks below vacuous; seed 3 does not, and the
+        // last assertion would catch one that did.
+        let plain = super::super::init_seeded(&device, 3, || config.init(&device));
         let mut compressing = plain.clone();
         compressing.log_input = true;
         let counts = Tensor::<4>::random([1, 3, 16, 16], Distribution::Uniform(0.0, 40.0), &device);

@@ -24,7 +24,7 @@ pub mod resnet_weights;
 use std::path::Path;
 use std::sync::Mutex;
 
-use burn::module::Module;
+use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Device, Tensor};
 
 pub use config::{DetectorConfig, DetectorConfigError};
@@ -41,16 +41,42 @@ use detection_head::DetectionHead;
 use image_stream::ImageStream;
 
 /// Burn's random generator is one per process, so a seeded initialization is reproducible only
-/// if no other thread draws from it between the seed and the last weight. Every weight
-/// initialization in this crate runs `init` here, under one lock, right after seeding `device`
-/// with `seed`; a run (or a test) is then the same whatever else the process initializes.
-pub fn init_seeded<T>(device: &Device, seed: u64, init: impl FnOnce() -> T) -> T {
+/// if no other thread draws from it between the seed and the last weight. Burn initializes
+/// parameters lazily, on their first use, so `init_seeded` also draws every parameter of the
+/// new module before it lets go: every weight initialization in this crate runs here, under one
+/// lock, right after seeding `device` with `seed`, and a run (or a test) is then the same
+/// whatever else the process initializes. [`try_init_seeded`] is the same for an `init` that
+/// can fail.
+pub fn init_seeded<M: Module>(device: &Device, seed: u64, init: impl FnOnce() -> M) -> M {
+    match try_init_seeded(device, seed, || Ok::<M, std::convert::Infallible>(init())) {
+        Ok(module) => module,
+        Err(never) => match never {},
+    }
+}
+
+/// [`init_seeded`] for an `init` that returns a module or an error.
+pub fn try_init_seeded<M: Module, E>(
+    device: &Device,
+    seed: u64,
+    init: impl FnOnce() -> Result<M, E>,
+) -> Result<M, E> {
     static RNG_LOCK: Mutex<()> = Mutex::new(());
     let _guard = RNG_LOCK
         .lock()
         .unwrap_or_else(|poisoned| poisoned.into_inner());
     device.seed(seed);
-    init()
+    let module = init()?;
+    module.visit(&mut DrawParameters);
+    Ok(module)
+}
+
+/// Reads every float parameter once, which makes a lazily initialized one draw its values.
+struct DrawParameters;
+
+impl ModuleVisitor for DrawParameters {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let _ = param.val();
+    }
 }
 
 /// Centre in `base_link` [m] of feature cell (`row`, `col`) of a feature map at `stride` over

@@ -25,7 +25,7 @@ use super::{
 use crate::inference::TrainedModel;
 use crate::model::network::{ActorSource, InteractionTransformerNet};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
-use crate::model::{init_seeded, ActorLabel, Detection};
+use crate::model::{try_init_seeded, ActorLabel, Detection};
 
 /// Largest feature cache (training and validation examples together) [bytes].
 pub const MAX_CACHE_BYTES: usize = 4 << 30;
@@ -135,7 +135,7 @@ impl<'a> FrozenDetector<'a> {
             self.settings.clone(),
         )?;
         let train_device = self.base.device().clone().autodiff();
-        let model = init_seeded(&train_device, self.settings.seed, || {
+        let model = try_init_seeded(&train_device, self.settings.seed, || {
             self.base.net().clone().fork(&train_device).with_predictor(
                 predictor,
                 prediction_loss,

@@ -30,9 +30,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
-use crate::model::init_seeded;
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
+use crate::model::try_init_seeded;
 use crate::sim::{SimConfig, Split};
 use data::{stack, DataError, Example, ExampleBuilder};
 pub use frozen::{FrozenDetector, MAX_CACHE_BYTES};
@@ -192,7 +192,7 @@ pub fn run(
         val: builder.examples(&template, config.val_seeds(), frames)?,
     };
     let train_device = device.clone().autodiff();
-    let model = init_seeded(&train_device, config.train.seed, || {
+    let model = try_init_seeded(&train_device, config.train.seed, || {
         config.model.init(&train_device)
     })?;
     train_loop(model, &data, config, device, out_dir, options)
