@@ -91,6 +91,10 @@ enum Command {
         /// Continue from the checkpoint in `--out`.
         #[arg(long)]
         resume: bool,
+        /// Start from this trained model's weights (its folder) with a fresh optimizer and
+        /// schedule, instead of a seeded init.
+        #[arg(long, conflicts_with = "resume")]
+        init_weights: Option<PathBuf>,
     },
     /// Train the paper's ablation variants (Tables III, IV) on a trained model's frozen
     /// detector, each into `OUT/<name>/`; finished variants are skipped, partial ones resumed.
@@ -467,6 +471,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             out,
             steps,
             resume,
+            init_weights,
         } => {
             let mut config = TrainConfig::from_file(&params)?;
             if let Some(steps) = steps {
@@ -477,7 +482,12 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 progress: true,
                 max_steps: None,
             };
-            let summary = train::run(&config, &default_device(), &out, options)?;
+            let summary = match init_weights {
+                Some(weights) => {
+                    train::run_from_weights(&config, &default_device(), &out, &weights, options)?
+                }
+                None => train::run(&config, &default_device(), &out, options)?,
+            };
             println!(
                 "trained to step {}; weights in {}",
                 summary.next_step,

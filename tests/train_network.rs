@@ -296,6 +296,43 @@ fn a_resumed_run_continues_at_the_same_step_with_the_same_loss() {
 }
 
 #[test]
+fn a_run_from_trained_weights_starts_where_they_left_off_with_a_fresh_schedule() {
+    let flex = default_device();
+    let trained_dir = tempfile::tempdir().unwrap();
+    let config = tiny_train_config(6);
+    let trained = train::run(&config, &flex, trained_dir.path(), RunOptions::default()).unwrap();
+
+    let dir = tempfile::tempdir().unwrap();
+    let more = tiny_train_config(3);
+    let options = RunOptions::default();
+    let continued =
+        train::run_from_weights(&more, &flex, dir.path(), trained_dir.path(), options).unwrap();
+    // Step 0 sees the same batch as the first run's step 0 (same seed), through trained weights.
+    let first = |s: &train::TrainSummary| s.steps[0].total;
+    assert!(
+        first(&continued) < 0.9 * first(&trained),
+        "{:?} vs {:?}",
+        continued.steps,
+        trained.steps
+    );
+    assert_eq!(continued.steps[0].step, 0, "a fresh schedule");
+    assert_eq!(continued.next_step, 3);
+    let saved = TrainConfig::load(dir.path().join("config.json")).unwrap();
+    assert_eq!(saved.train, more.train);
+
+    // Weights of another architecture are a typed error that names the file.
+    let mut wider = tiny_train_config(3);
+    wider.model.predictor.d_hidden *= 2;
+    let other = tempfile::tempdir().unwrap();
+    let err = train::run_from_weights(&wider, &flex, other.path(), trained_dir.path(), options)
+        .unwrap_err();
+    assert!(
+        matches!(&err, train::TrainError::Checkpoint { path, .. } if path.ends_with("model.bpk")),
+        "{err}"
+    );
+}
+
+#[test]
 fn the_benchmark_times_every_stage_of_two_frames() {
     let perception = tiny_perception();
     let mut config = interaction_transformer::model::bench::BenchConfig::new(
@@ -330,6 +367,11 @@ fn the_benchmark_times_every_stage_of_two_frames() {
 fn shipped_parameter_files_give_train_configs_and_unknown_keys_are_named() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("params");
     let compact = TrainConfig::from_file(&root.join("compact.param.yaml")).unwrap();
+    let finetune = TrainConfig::from_file(&root.join("compact_finetune.param.yaml")).unwrap();
+    // The second stage loads the first's weights, so it builds the same model.
+    let model = |c: &TrainConfig| format!("{:?}", c.model);
+    assert_eq!(model(&finetune), model(&compact));
+    assert_eq!(finetune.perception, compact.perception);
     let paper = TrainConfig::from_file(&root.join("paper.param.yaml")).unwrap();
     compact.model.validate().unwrap();
     paper.model.validate().unwrap();

@@ -177,6 +177,30 @@ pub fn run(
     out_dir: &Path,
     options: RunOptions,
 ) -> Result<TrainSummary, TrainError> {
+    train_whole_network(config, device, out_dir, None, options)
+}
+
+/// [`run`], starting from the weights of a trained model in `weights_dir` (its `model.bpk`,
+/// which must fit `config`'s model) with a fresh optimizer and schedule: more steps or more
+/// data for a model whose optimizer state is gone. A resumed run still starts from its own
+/// checkpoint.
+pub fn run_from_weights(
+    config: &TrainConfig,
+    device: &Device,
+    out_dir: &Path,
+    weights_dir: &Path,
+    options: RunOptions,
+) -> Result<TrainSummary, TrainError> {
+    train_whole_network(config, device, out_dir, Some(weights_dir), options)
+}
+
+fn train_whole_network(
+    config: &TrainConfig,
+    device: &Device,
+    out_dir: &Path,
+    weights_dir: Option<&Path>,
+    options: RunOptions,
+) -> Result<TrainSummary, TrainError> {
     config.train.validate()?;
     config.model.validate()?;
     if config.model.bev != config.perception.bev {
@@ -192,9 +216,15 @@ pub fn run(
         val: builder.examples(&template, config.val_seeds(), frames)?,
     };
     let train_device = device.clone().autodiff();
-    let model = try_init_seeded(&train_device, config.train.seed, || {
+    let mut model = try_init_seeded(&train_device, config.train.seed, || {
         config.model.init(&train_device)
     })?;
+    if let Some(dir) = weights_dir {
+        let model_path = dir.join("model.bpk");
+        model = model
+            .try_load_file(&model_path)
+            .map_err(|e| checkpoint_error(&model_path, format!("{e:?}")))?;
+    }
     train_loop(model, &data, config, device, out_dir, options)
 }
 
