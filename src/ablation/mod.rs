@@ -27,8 +27,8 @@ use crate::train::{
 pub use report::{AblationEval, AblationResults};
 
 /// Steps every variant trains by default. On the committed detector the 12 variants train in
-/// about 6 min on two CPU cores (measured), after under a minute caching the frozen
-/// detector's outputs; a weaker detector hands the prediction stage more boxes per frame, and
+/// about 9 min on two CPU cores (measured), after about 2 min caching the frozen detector's
+/// outputs; a weaker detector hands the prediction stage more boxes per frame, and
 /// the steps of the recurrent Transformers grow with their square.
 pub const DEFAULT_STEPS: usize = 3000;
 
