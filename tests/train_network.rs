@@ -367,11 +367,16 @@ fn the_benchmark_times_every_stage_of_two_frames() {
 fn shipped_parameter_files_give_train_configs_and_unknown_keys_are_named() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("params");
     let compact = TrainConfig::from_file(&root.join("compact.param.yaml")).unwrap();
-    let finetune = TrainConfig::from_file(&root.join("compact_finetune.param.yaml")).unwrap();
-    // The second stage loads the first's weights, so it builds the same model.
-    let model = |c: &TrainConfig| format!("{:?}", c.model);
-    assert_eq!(model(&finetune), model(&compact));
-    assert_eq!(finetune.perception, compact.perception);
+    // The later stages load the first's weights, so they build the same model; only the
+    // third weights the box regression differently.
+    for (stage, box_weight) in [("compact_finetune", 1.0), ("compact_stage3", 3.0)] {
+        let mut later = TrainConfig::from_file(&root.join(format!("{stage}.param.yaml"))).unwrap();
+        assert_eq!(later.model.detector.loss.box_weight, box_weight, "{stage}");
+        later.model.detector.loss.box_weight = compact.model.detector.loss.box_weight;
+        let model = |c: &TrainConfig| format!("{:?}", c.model);
+        assert_eq!(model(&later), model(&compact), "{stage}");
+        assert_eq!(later.perception, compact.perception, "{stage}");
+    }
     let paper = TrainConfig::from_file(&root.join("paper.param.yaml")).unwrap();
     compact.model.validate().unwrap();
     paper.model.validate().unwrap();
@@ -385,6 +390,10 @@ fn shipped_parameter_files_give_train_configs_and_unknown_keys_are_named() {
     params.set_override("train.batch_size:=0").unwrap();
     let err = TrainConfig::from_params(&params).unwrap_err().to_string();
     assert!(err.contains("train.batch_size"), "{err}");
+    let mut params = interaction_transformer::config::RosParams::default();
+    params.set_override("model.box_weight:=-1.0").unwrap();
+    let err = TrainConfig::from_params(&params).unwrap_err().to_string();
+    assert!(err.contains("detection loss weights"), "{err}");
 }
 
 #[test]

@@ -109,6 +109,15 @@ impl ModelConfig {
         if !(self.prediction_weight.is_finite() && self.prediction_weight >= 0.0) {
             return bad(format!("prediction_weight = {}", self.prediction_weight));
         }
+        let loss = &self.detector.loss;
+        let weights = [
+            loss.classification_weight,
+            loss.box_weight,
+            loss.flip_weight,
+        ];
+        if !weights.iter().all(|w| w.is_finite() && *w >= 0.0) {
+            return bad(format!("detection loss weights {weights:?}"));
+        }
         if self.max_actors_per_sample == 0 || self.max_actors_per_sample > 512 {
             return bad(format!(
                 "max_actors_per_sample = {} outside 1..=512",

@@ -24,6 +24,9 @@ pub struct ModelParams {
     pub preset: ModelPreset,
     /// α in L_total = L_detect + α (L_prop + L_refine).
     pub prediction_weight: f32,
+    /// Weight of the ℓ2 box regression in L_detect (paper §III-E: "the weighted sum of three
+    /// losses"); classification and the orientation flip keep weight 1.
+    pub box_weight: f32,
     pub max_actors_per_sample: usize,
 }
 
@@ -32,6 +35,7 @@ impl Default for ModelParams {
         Self {
             preset: ModelPreset::Compact,
             prediction_weight: 1.0,
+            box_weight: 1.0,
             max_actors_per_sample: 128,
         }
     }
@@ -41,10 +45,11 @@ impl ModelParams {
     /// The model for `perception`'s BEV input.
     pub fn model_config(&self, perception: &PerceptionConfig) -> ModelConfig {
         let bev = perception.bev.clone();
-        let config = match self.preset {
+        let mut config = match self.preset {
             ModelPreset::Compact => ModelConfig::compact(bev),
             ModelPreset::Paper => ModelConfig::paper(bev),
         };
+        config.detector.loss.box_weight = self.box_weight;
         config
             .with_prediction_weight(self.prediction_weight)
             .with_max_actors_per_sample(self.max_actors_per_sample)
