@@ -393,7 +393,7 @@ fn shipped_parameter_files_give_train_configs_and_unknown_keys_are_named() {
     let mut params = interaction_transformer::config::RosParams::default();
     params.set_override("model.box_weight:=-1.0").unwrap();
     let err = TrainConfig::from_params(&params).unwrap_err().to_string();
-    assert!(err.contains("detection loss weights"), "{err}");
+    assert!(err.contains("box") && err.contains("-1"), "{err}");
 }
 
 #[test]

@@ -116,7 +116,9 @@ impl ModelConfig {
             loss.flip_weight,
         ];
         if !weights.iter().all(|w| w.is_finite() && *w >= 0.0) {
-            return bad(format!("detection loss weights {weights:?}"));
+            return bad(format!(
+                "detection loss weights (classification, box, flip) {weights:?} must be finite and ≥ 0"
+            ));
         }
         if self.max_actors_per_sample == 0 || self.max_actors_per_sample > 512 {
             return bad(format!(

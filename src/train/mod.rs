@@ -54,11 +54,11 @@ impl TrainConfig {
     /// From the `bev`, `sweeps`, `model` and `train` sections of a parameter file.
     pub fn from_params(params: &RosParams) -> Result<Self, ConfigError> {
         let (perception, model, train) = params::read_sections(params)?;
-        Ok(Self::new(
-            model.model_config(&perception),
-            perception,
-            train,
-        ))
+        let model = model.model_config(&perception);
+        model
+            .validate()
+            .map_err(|e| ConfigError::Invalid(format!("model: {e}")))?;
+        Ok(Self::new(model, perception, train))
     }
 
     /// From a parameter file (see [`RosParams::from_file`]).
