@@ -13,7 +13,7 @@ mkdir -p docs/eval
 $itx eval --split test --scenes 10 --frames-per-scene 10 \
     --json docs/eval/test.json --markdown docs/eval/test.md
 # test-interact keeps only the frames around blocking events: more scenes for enough of them.
-$itx eval --split test-interact --scenes 40 --frames-per-scene 10 \
+$itx eval --split test-interact --scenes 120 --frames-per-scene 10 \
     --json docs/eval/test_interact.json --markdown docs/eval/test_interact.md
 $itx eval --split test --scenes 2 --frames-per-scene 4 --json docs/eval_test_small.json
 if [ "${1:-}" = "--ablate" ]; then

@@ -45,12 +45,14 @@ pub struct AblationEval {
 
 impl Default for AblationEval {
     /// The committed model's test protocol (10 scenes × 10 frames); test-interact keeps only
-    /// the frames around blocking events, so it runs over more scenes.
+    /// the frames around blocking events (about 1 in 20), so it runs over 120 scenes: with 40,
+    /// its 366 kept detections gave a TCR a standard error of about 2 points, as large as the
+    /// differences between variants.
     fn default() -> Self {
         Self {
             interact: SplitEval {
                 split: Split::TestInteract,
-                scenes: 40,
+                scenes: 120,
                 ..SplitEval::default()
             },
             test: SplitEval::default(),
