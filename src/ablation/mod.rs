@@ -27,9 +27,9 @@ use crate::train::{
 pub use report::{AblationEval, AblationResults};
 
 /// Steps every variant trains by default. On the committed detector the 12 variants train in
-/// about 9 min on two CPU cores (measured), after about 2 min caching the frozen detector's
-/// outputs; a weaker detector hands the prediction stage more boxes per frame, and
-/// the steps of the recurrent Transformers grow with their square.
+/// about 7 min on two CPU cores (measured), after about 4 min caching the frozen detector's
+/// outputs on its 1 024 training frames; a weaker detector hands the prediction stage more
+/// boxes per frame, and the steps of the recurrent Transformers grow with their square.
 pub const DEFAULT_STEPS: usize = 3000;
 
 /// Largest variant `config.json` read back [bytes].
