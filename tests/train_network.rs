@@ -140,7 +140,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
     let examples = examples();
     let labelled: usize = examples.iter().map(|e| e.labels.len()).sum();
     assert!(labelled >= 2, "the scene has labelled actors: {labelled}");
-    let bev_nonzero = examples[0].bev.iter().filter(|&&v| v != 0.0).count();
+    let bev_nonzero = examples[0].bev.nonzero_count();
     assert!(
         bev_nonzero > 100,
         "the front end filled the tensor: {bev_nonzero}"
@@ -184,7 +184,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
         channels,
         rows,
         cols,
-        data: examples[0].bev.clone(),
+        data: examples[0].bev.to_dense(),
     };
     let inference = trained.infer(&frame, &flex).unwrap();
     let actors = &inference.actors;

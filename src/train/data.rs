@@ -46,6 +46,8 @@ pub enum DataError {
     },
     #[error("label {track_id}: non-finite or non-positive box")]
     BadLabel { track_id: u32 },
+    #[error("a BEV tensor of {len} values is too large for 32-bit indices")]
+    TooLarge { len: usize },
     #[error("{got} examples of {channels}×{rows}×{cols} BEV values expected, one has {len}")]
     BatchShape {
         got: usize,
@@ -84,9 +86,75 @@ pub struct SampleFrame {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Example {
     /// `[C, H, W]` row-major BEV values, as the front end built them.
-    pub bev: Vec<f32>,
+    pub bev: SparseBev,
     /// In `base_link` of the sample's stamp.
     pub labels: Vec<ActorLabel>,
+}
+
+/// A BEV tensor's non-zero values and their flat indices, exactly.
+///
+/// Training holds every example in memory, and most of a LiDAR occupancy grid is empty: the
+/// compact input (42 × 256 × 256 f32, 11 MiB dense) takes about 2 MiB this way (2 048 training
+/// frames in 4 GiB), so the same memory holds five times the distinct frames. Densified per
+/// batch ([`stack`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseBev {
+    len: usize,
+    indices: Vec<u32>,
+    values: Vec<f32>,
+}
+
+impl SparseBev {
+    /// `None` when `dense` is too long for 32-bit indices.
+    pub fn from_dense(dense: &[f32]) -> Option<Self> {
+        u32::try_from(dense.len()).ok()?;
+        let (indices, values) = dense
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| **v != 0.0)
+            .map(|(i, v)| (i as u32, *v))
+            .unzip();
+        Some(Self {
+            len: dense.len(),
+            indices,
+            values,
+        })
+    }
+
+    /// Values of the dense tensor, zeros included.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Values that are not zero.
+    pub fn nonzero_count(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Bytes the stored indices and values take.
+    pub fn stored_bytes(&self) -> usize {
+        self.values.len() * (size_of::<u32>() + size_of::<f32>())
+    }
+
+    /// The dense tensor, appended to `out`.
+    pub fn extend_dense(&self, out: &mut Vec<f32>) {
+        let start = out.len();
+        out.resize(start + self.len, 0.0);
+        let dense = &mut out[start..];
+        for (&i, &v) in self.indices.iter().zip(&self.values) {
+            dense[i as usize] = v;
+        }
+    }
+
+    pub fn to_dense(&self) -> Vec<f32> {
+        let mut out = Vec::with_capacity(self.len);
+        self.extend_dense(&mut out);
+        out
+    }
 }
 
 /// Turns simulator samples into examples through the node's front end.
@@ -146,8 +214,11 @@ impl ExampleBuilder {
     /// The BEV tensor of the sample's newest sweep and its labels.
     pub fn example(&self, sample: &TrainingSample) -> Result<Example, DataError> {
         let frame = self.frame(sample)?;
+        let bev = SparseBev::from_dense(&frame.bev.data).ok_or(DataError::TooLarge {
+            len: frame.bev.data.len(),
+        })?;
         Ok(Example {
-            bev: frame.bev.data,
+            bev,
             labels: training_labels(frame.ground_truth, &self.perception.bev.grid),
         })
     }
@@ -318,7 +389,7 @@ pub fn stack(
     }
     let mut values = Vec::with_capacity(examples.len() * len);
     for example in examples {
-        values.extend_from_slice(&example.bev);
+        example.bev.extend_dense(&mut values);
     }
     Ok(Batch {
         bev: Tensor::from_data(
@@ -332,6 +403,23 @@ pub fn stack(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sparse_bev_densifies_to_the_same_values() {
+        let dense = [0.0, 0.25, 0.0, 0.0, 3.0, -1.5, 0.0, f32::MIN_POSITIVE];
+        let sparse = SparseBev::from_dense(&dense).unwrap();
+        assert_eq!((sparse.len(), sparse.nonzero_count()), (8, 4));
+        assert_eq!(sparse.stored_bytes(), 32);
+        assert_eq!(sparse.to_dense(), dense);
+        let mut appended = vec![7.0];
+        sparse.extend_dense(&mut appended);
+        assert_eq!(appended[0], 7.0);
+        assert_eq!(appended[1..], dense);
+
+        let zeros = SparseBev::from_dense(&[0.0; 5]).unwrap();
+        assert_eq!((zeros.nonzero_count(), zeros.to_dense()), (0, vec![0.0; 5]));
+        assert!(SparseBev::from_dense(&[]).unwrap().is_empty());
+    }
 
     /// FNV-1a over every bit of `labels`, so any change in any label shows.
     fn fingerprint(labels: &[ActorLabel]) -> u64 {

@@ -10,7 +10,7 @@
 //! Memory: the cache holds `C_f · H/s · W/s` f32 per example (compact: 64 · 64 · 64 · 4 B =
 //! 1 MiB) plus its detections, at most [`MAX_CACHE_BYTES`] in all, checked before any scene is
 //! simulated. Training frames are built [`SCENES_PER_CHUNK`] scenes at a time, so their BEV
-//! inputs (compact: 11 MiB each) are never all held at once.
+//! inputs (compact: 11 MiB each when densified) are never all held at once.
 
 use std::path::Path;
 
