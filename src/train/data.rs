@@ -135,11 +135,6 @@ impl SparseBev {
         self.values.len()
     }
 
-    /// Bytes the stored indices and values take.
-    pub fn stored_bytes(&self) -> usize {
-        self.values.len() * (size_of::<u32>() + size_of::<f32>())
-    }
-
     /// The dense tensor, appended to `out`.
     pub fn extend_dense(&self, out: &mut Vec<f32>) {
         let start = out.len();
@@ -409,7 +404,6 @@ mod tests {
         let dense = [0.0, 0.25, 0.0, 0.0, 3.0, -1.5, 0.0, f32::MIN_POSITIVE];
         let sparse = SparseBev::from_dense(&dense).unwrap();
         assert_eq!((sparse.len(), sparse.nonzero_count()), (8, 4));
-        assert_eq!(sparse.stored_bytes(), 32);
         assert_eq!(sparse.to_dense(), dense);
         let mut appended = vec![7.0];
         sparse.extend_dense(&mut appended);
