@@ -434,6 +434,7 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
         "two stage, Transformer (sigmoid, actor frame), recurrent, refine",
         " (0.354) |",
         "| base model (joint training) |",
+        "#### TCR with true futures",
     ] {
         assert!(markdown.contains(needle), "{needle} not in\n{markdown}");
     }
@@ -442,6 +443,16 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
         .find(|l| l.starts_with("| `single_stage`"))
         .unwrap();
     assert_eq!(row.matches(" | ").count(), 8, "{row}");
+    let true_future_row = markdown
+        .lines()
+        .filter(|l| l.starts_with("| `single_stage`"))
+        .last()
+        .unwrap();
+    assert_eq!(
+        true_future_row.matches(" | ").count(),
+        4,
+        "{true_future_row}"
+    );
 
     // The block replaces the previous one and keeps the hand-written text around it.
     let file = dir.path().join("results.md");

@@ -204,6 +204,8 @@ enum Column {
         association_iou: f32,
         recall: f32,
         collision_iou: f32,
+        /// With the kept true positives moved along their true futures (our diagnostic).
+        true_futures: bool,
     },
 }
 
@@ -235,7 +237,25 @@ const fn tcr(on: On, association_iou: f32, recall: f32, collision_iou: f32) -> C
         association_iou,
         recall,
         collision_iou,
+        true_futures: false,
     }
+}
+
+/// The columns of the true-future table: TCR at 90 % recall, IoU 0.05, on both splits, with
+/// the predicted futures and with the true ones.
+fn true_future_columns() -> Vec<Column> {
+    [On::Interact, On::Test]
+        .into_iter()
+        .flat_map(|on| {
+            [false, true].map(|true_futures| Column::Tcr {
+                on,
+                association_iou: 0.1,
+                recall: 0.9,
+                collision_iou: 0.05,
+                true_futures,
+            })
+        })
+        .collect()
 }
 
 const fn l2(recall: f32, t_s: f32) -> Column {
@@ -319,9 +339,20 @@ impl Column {
                 association_iou,
                 recall,
                 collision_iou,
+                true_futures,
             } => measured(
                 at(on, association_iou, recall),
-                &|m| m.collision_rate(collision_iou).map(|r| 100.0 * r),
+                &|m| {
+                    let c = m.collision_at(collision_iou)?;
+                    Some(
+                        100.0
+                            * if true_futures {
+                                c.rate_with_true_futures
+                            } else {
+                                c.rate
+                            },
+                    )
+                },
                 3,
             ),
         }
@@ -420,15 +451,34 @@ impl AblationResults {
             ),
         ] {
             let _ = writeln!(out, "#### {title}\n");
-            out.push_str(&self.table(table));
+            out.push_str(&self.table(&columns(table), table.columns(), Some(table)));
             out.push('\n');
         }
+        let _ = writeln!(
+            out,
+            "#### TCR with true futures (our diagnostic, not the paper's)\n\n\
+             TCR at 90 % recall (association IoU 0.1, collision IoU 0.05) with each model's \
+             predicted futures, and with every kept true positive moved along its label's true \
+             future instead: what is left comes from the detections themselves, so it is the \
+             lowest TCR any prediction stage could reach on them.\n"
+        );
+        out.push_str(&self.table(
+            &true_future_columns(),
+            &[
+                "ATG4D-interact TCR recall0.9",
+                "ATG4D-interact TCR recall0.9, true futures",
+                "ATG4D-eval TCR recall0.9",
+                "ATG4D-eval TCR recall0.9, true futures",
+            ],
+            None,
+        ));
         out
     }
 
-    fn table(&self, table: PaperTable) -> String {
-        let columns = columns(table);
-        let mut out = format!("| variant | {} |\n", table.columns().join(" | "));
+    /// One table: a row per variant (those with a row in the paper's `table`, with the paper's
+    /// values beside ours; every variant where `table` is `None`), then the base model.
+    fn table(&self, columns: &[Column], headings: &[&str], table: Option<PaperTable>) -> String {
+        let mut out = format!("| variant | {} |\n", headings.join(" | "));
         out.push_str(&format!("| --- |{}\n", " ---: |".repeat(columns.len())));
         let mut row = |name: String, scores: &Scores, paper: Option<&[f64]>| {
             let cells: Vec<String> = columns
@@ -442,12 +492,14 @@ impl AblationResults {
             out.push_str(&format!("| {name} | {} |\n", cells.join(" | ")));
         };
         for (variant, scores) in &self.variants {
-            if let Some(paper) = variant.paper.iter().find(|r| r.table == table) {
-                row(
-                    format!("`{}`: {}", variant.name, variant.describe()),
-                    scores,
-                    Some(paper.values),
-                );
+            let name = format!("`{}`: {}", variant.name, variant.describe());
+            match table {
+                None => row(name, scores, None),
+                Some(table) => {
+                    if let Some(paper) = variant.paper.iter().find(|r| r.table == table) {
+                        row(name, scores, Some(paper.values));
+                    }
+                }
             }
         }
         row("base model (joint training)".into(), &self.base, None);

@@ -9,6 +9,11 @@
 //! (actor, step) pair with an observed label waypoint (unobserved steps are skipped, and FDE
 //! skips actors whose last step is unobserved). TCR counts all kept detections, whether true,
 //! false or ignored, since it rates the predicted futures among themselves.
+//!
+//! Beside each TCR goes the same rate with every kept true positive moved along its label's
+//! true future (our diagnostic, not the paper's): the collisions that remain come from the
+//! detections themselves (false and ignored ones, boxes too long or too wide for the gaps
+//! between vehicles), so it is the lowest TCR any prediction stage could reach on them.
 
 use super::collision::colliding_actors;
 use super::matching::{tie_group_ends, Outcome, RankedDetection, RankedFrame};
@@ -80,10 +85,11 @@ pub(super) fn at_recall(
         collision: protocol
             .collision_ious
             .iter()
-            .zip(&tally.colliding)
-            .map(|(&iou, &colliding)| CollisionRate {
+            .zip(tally.colliding.iter().zip(&tally.colliding_true_futures))
+            .map(|(&iou, (&colliding, &colliding_true))| CollisionRate {
                 iou,
                 rate: colliding as f32 / tally.kept as f32,
+                rate_with_true_futures: colliding_true as f32 / tally.kept as f32,
             })
             .collect(),
     }
@@ -91,10 +97,11 @@ pub(super) fn at_recall(
 }
 
 /// Sums over frames: per displacement metric (Σ error [m], count), per collision IoU the
-/// colliding actors, and the kept detections.
+/// colliding actors (with predicted and with true futures), and the kept detections.
 struct Tally {
     error_sums_m: Vec<(f64, usize)>,
     colliding: Vec<usize>,
+    colliding_true_futures: Vec<usize>,
     kept: usize,
 }
 
@@ -103,6 +110,7 @@ impl Tally {
         Self {
             error_sums_m: vec![(0.0, 0); protocol.displacements.len()],
             colliding: vec![0; protocol.collision_ious.len()],
+            colliding_true_futures: vec![0; protocol.collision_ious.len()],
             kept: 0,
         }
     }
@@ -111,7 +119,10 @@ impl Tally {
         for (a, b) in self.error_sums_m.iter_mut().zip(other.error_sums_m) {
             *a = (a.0 + b.0, a.1 + b.1);
         }
-        for (a, b) in self.colliding.iter_mut().zip(other.colliding) {
+        let colliding = self.colliding.iter_mut().zip(other.colliding);
+        let colliding_true =
+            (self.colliding_true_futures.iter_mut()).zip(other.colliding_true_futures);
+        for (a, b) in colliding.chain(colliding_true) {
             *a += b;
         }
         self.kept += other.kept;
@@ -133,6 +144,9 @@ fn tally_frame(
     let kept_detections = &frame.detections[..kept];
     tally.kept = kept;
     tally.colliding = colliding_actors(kept_detections, &protocol.collision_ious);
+    let true_futures = with_true_futures(kept_detections, outcomes, &frame.ground_truth);
+    let true_futures: Vec<_> = true_futures.iter().collect();
+    tally.colliding_true_futures = colliding_actors(&true_futures, &protocol.collision_ious);
     for (detection, outcome) in kept_detections.iter().zip(outcomes) {
         let Outcome::TruePositive { label } = *outcome else {
             continue;
@@ -145,6 +159,31 @@ fn tally_frame(
         }
     }
     tally
+}
+
+/// `kept` with each true positive's waypoints replaced by its label's, where the label was
+/// observed: the futures a perfect prediction stage would give these detections.
+fn with_true_futures(
+    kept: &[&EvalDetection],
+    outcomes: &[Outcome],
+    ground_truth: &[&EvalActor],
+) -> Vec<EvalDetection> {
+    kept.iter()
+        .zip(outcomes)
+        .map(|(&detection, outcome)| {
+            let mut detection = detection.clone();
+            if let Outcome::TruePositive { label } = *outcome {
+                for (waypoint, truth) in
+                    detection.future.iter_mut().zip(&ground_truth[label].future)
+                {
+                    if let Some(truth) = truth {
+                        *waypoint = *truth;
+                    }
+                }
+            }
+            detection
+        })
+        .collect()
 }
 
 /// The centre errors [m] that `metric` averages for one true positive.

@@ -415,8 +415,41 @@ mod tests {
         let cm: Vec<_> = high.displacement.iter().map(|d| d.cm).collect();
         let want = [(0, 25.0), (1, 45.0), (2, 40.0), (4, 130.0 / 3.0), (5, 40.0)];
         assert!(want.iter().all(|&(i, w)| close(cm[i], w)), "{cm:?}");
-        // The ignored and the false detection meet at (30, 0) at 1 s: 2 of 4 collide.
+        // The ignored and the false detection meet at (30, 0) at 1 s: 2 of 4 collide, with
+        // or without the true positives' true futures.
         assert_eq!(high.collision[0].rate, 0.5);
+        assert_eq!(high.collision[0].rate_with_true_futures, 0.5);
+    }
+
+    #[test]
+    fn true_futures_show_the_collisions_the_predictions_add() {
+        // Two true positives predicted to meet at (15, 5) at 0.5 s while they drive 10 m
+        // apart, and a false positive parked far away, scoring highest so it is kept.
+        let frame = |first_step_observed: bool| {
+            let truth = |y_m: f32| {
+                let first = first_step_observed.then_some([15.0, y_m]);
+                observed(car(10.0, y_m), 5, &[first, Some([20.0, y_m])])
+            };
+            FrameEval {
+                detections: vec![
+                    moving(car(10.0, 0.0), 0.9, &[[15.0, 5.0], [20.0, 5.0]]),
+                    moving(car(10.0, 10.0), 0.8, &[[15.0, 5.0], [20.0, 15.0]]),
+                    moving(car(-20.0, 0.0), 0.95, &[[-20.0, 0.0], [-20.0, 0.0]]),
+                ],
+                ground_truth: vec![truth(0.0), truth(10.0)],
+            }
+        };
+        let cfg = config(vec![protocol(0.1, &[1.0])]);
+        let report = evaluate(vec![frame(true)], &cfg);
+        let rate = reached(&report, 0, 0).collision[0];
+        assert_eq!((rate.rate, rate.rate_with_true_futures), (2.0 / 3.0, 0.0));
+        // Where the labels were not observed at 0.5 s the predictions stand, and still meet.
+        let report = evaluate(vec![frame(false)], &cfg);
+        let rate = reached(&report, 0, 0).collision[0];
+        assert_eq!(
+            (rate.rate, rate.rate_with_true_futures),
+            (2.0 / 3.0, 2.0 / 3.0)
+        );
     }
 
     #[test]

@@ -96,6 +96,10 @@ pub struct CollisionRate {
     pub iou: f32,
     /// In [0, 1].
     pub rate: f32,
+    /// The same share with every kept true positive moved along its label's true future
+    /// (observed steps; false and ignored detections keep their predictions): the lowest
+    /// rate a prediction stage could reach on these detections. In [0, 1].
+    pub rate_with_true_futures: f32,
 }
 
 /// Configured IoUs and recalls are matched to this tolerance when a report is queried.
@@ -132,12 +136,12 @@ impl RecallMetrics {
             .and_then(|d| d.cm)
     }
 
-    /// TCR at collision IoU `iou`, in [0, 1], if measured.
-    pub fn collision_rate(&self, iou: f32) -> Option<f32> {
+    /// TCR at collision IoU `iou`, if measured.
+    pub fn collision_at(&self, iou: f32) -> Option<CollisionRate> {
         self.collision
             .iter()
             .find(|c| (c.iou - iou).abs() < QUERY_TOLERANCE)
-            .map(|c| c.rate)
+            .copied()
     }
 }
 
@@ -360,10 +364,19 @@ impl Report {
 /// What happened at one target recall, in words.
 fn recall_note(r: &RecallReport) -> String {
     match &r.result {
-        AtRecall::Reached(m) => format!(
-            "recall{}: score >= {:.3}, {} kept, {} true positives",
-            r.target_recall, m.score_threshold, m.kept_detections, m.true_positives
-        ),
+        AtRecall::Reached(m) => {
+            let with_true_futures: Vec<_> = (m.collision.iter())
+                .map(|c| format!("{} % at IoU{}", percent(c.rate_with_true_futures, 3), c.iou))
+                .collect();
+            format!(
+                "recall{}: score >= {:.3}, {} kept, {} true positives; TCR with true futures {}",
+                r.target_recall,
+                m.score_threshold,
+                m.kept_detections,
+                m.true_positives,
+                with_true_futures.join(", ")
+            )
+        }
         AtRecall::Unreachable { max_recall } => format!(
             "recall{}: n/r, not reached (all detections reach {} %)",
             r.target_recall,
@@ -420,7 +433,10 @@ mod tests {
         let rule = markdown.lines().find(|l| l.starts_with("| ---:")).unwrap();
         assert_eq!(rule.matches("---:").count(), columns);
         assert!(markdown.contains("| 50.00 | 50.00 |"), "{markdown}");
-        assert!(markdown.contains("- recall0.7: score >= 0.600, 2 kept, 1 true positives"));
+        assert!(markdown.contains(
+            "- recall0.7: score >= 0.600, 2 kept, 1 true positives; TCR with true futures \
+             0.000 % at IoU0.05, 0.000 % at IoU0.1"
+        ));
         assert!(markdown.starts_with(&report.to_string().lines().next().unwrap().to_string()));
     }
 }
