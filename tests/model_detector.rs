@@ -415,6 +415,37 @@ fn decoding_thresholds_offsets_and_suppresses() {
 }
 
 #[test]
+fn boxes_pulled_together_by_the_vote_are_suppressed_again() {
+    // Two boxes 0.1 m apart, both kept by NMS, and a weaker candidate between them that
+    // overlaps each by IoU 0.31 and so votes for both: A moves to y 2.43 m and B to 3.62 m,
+    // IoU 0.26. The second NMS drops B; A keeps its voted place.
+    let device = default_device();
+    let (a, between, b) = (
+        bx(3.0, 2.0, 4.0, 2.0, 0.0),
+        bx(3.0, 3.05, 4.0, 2.0, 0.0),
+        bx(3.0, 4.1, 4.0, 2.0, 0.0),
+    );
+    let head = head_output(
+        &[
+            (0, 1, 0, 2.0, encode_box(&a, (3.0, 1.0))),
+            (0, 1, 1, 0.5, encode_box(&between, (3.0, 3.0))),
+            (0, 1, 2, 1.0, encode_box(&b, (3.0, 5.0))),
+        ],
+        &device,
+    );
+    let plain_nms = DecodeConfig::new().with_vote_iou_threshold(None);
+    let plain = decode_detections(head.clone(), &grid_8m(), 4, &plain_nms).unwrap();
+    assert_eq!(plain.len(), 2, "{plain:?}");
+
+    let voted = decode_detections(head, &grid_8m(), 4, &DecodeConfig::new()).unwrap();
+    assert_eq!(voted.len(), 1, "{voted:?}");
+    let score = |logit: f32| 1.0 / (1.0 + (-logit).exp());
+    let (s_a, s_between) = (score(2.0), score(0.5));
+    let y_m = (s_a * 2.0 + s_between * 3.05) / (s_a + s_between);
+    assert!((voted[0].bbox.y_m - y_m).abs() < 1e-4, "{voted:?}");
+}
+
+#[test]
 fn nan_head_outputs_decode_to_nothing() {
     let device = default_device();
     let nan = [f32::NAN; 7];

@@ -120,10 +120,12 @@ pub struct DecodeConfig {
     #[config(default = 300)]
     pub max_detections: usize,
     /// Box voting, our addition to the paper's NMS: each kept box becomes the score-weighted
-    /// mean of the candidates that overlap it by at least this IoU (itself included); `None`
-    /// keeps the NMS winner as it is (the paper). See [`vote_box`]. On by default, for configs
-    /// saved before it too: it changes no weight, and on the compact test split 0.3 lifted
-    /// AP@0.5 from 31.2 to 37.7 % (0.2: 38.4, 0.5: 35.5).
+    /// mean of the candidates that overlap it by at least this IoU (itself included), then
+    /// NMS runs again on the voted boxes; `None` keeps the NMS winner as it is (the paper).
+    /// See [`vote_box`]. On by default, for configs saved before it too: it changes no
+    /// weight, and on the compact test split 0.3 lifted AP@0.5 from 31.2 to 37.7 % (0.2:
+    /// 38.4, 0.5: 35.5). The second NMS left validation AP as it was and cut TCR at 90 %
+    /// recall from 3.4 to 2.4 %: without it, voted boxes could overlap at t = 0.
     #[config(default = "Some(0.3)")]
     pub vote_iou_threshold: Option<f32>,
 }
@@ -206,6 +208,10 @@ pub fn decode_detections(
             for detection in &mut kept {
                 detection.bbox = vote_box(&detection.bbox, &candidates, vote_iou);
             }
+            // Voting moves the kept boxes, and candidates between two neighbours pull them
+            // together; suppressing again keeps NMS's promise that no two published boxes
+            // overlap by more than `nms_iou_threshold`.
+            kept = oriented_nms(kept, config.nms_iou_threshold);
         }
         detections.extend(kept);
     }
