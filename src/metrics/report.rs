@@ -365,17 +365,17 @@ impl Report {
 fn recall_note(r: &RecallReport) -> String {
     match &r.result {
         AtRecall::Reached(m) => {
+            let mut note = format!(
+                "recall{}: score >= {:.3}, {} kept, {} true positives",
+                r.target_recall, m.score_threshold, m.kept_detections, m.true_positives
+            );
             let with_true_futures: Vec<_> = (m.collision.iter())
                 .map(|c| format!("{} % at IoU{}", percent(c.rate_with_true_futures, 3), c.iou))
                 .collect();
-            format!(
-                "recall{}: score >= {:.3}, {} kept, {} true positives; TCR with true futures {}",
-                r.target_recall,
-                m.score_threshold,
-                m.kept_detections,
-                m.true_positives,
-                with_true_futures.join(", ")
-            )
+            if !with_true_futures.is_empty() {
+                note += &format!("; TCR with true futures {}", with_true_futures.join(", "));
+            }
+            note
         }
         AtRecall::Unreachable { max_recall } => format!(
             "recall{}: n/r, not reached (all detections reach {} %)",
