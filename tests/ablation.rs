@@ -445,8 +445,7 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
     assert_eq!(row.matches(" | ").count(), 8, "{row}");
     let true_future_row = markdown
         .lines()
-        .filter(|l| l.starts_with("| `single_stage`"))
-        .last()
+        .rfind(|l| l.starts_with("| `single_stage`"))
         .unwrap();
     assert_eq!(
         true_future_row.matches(" | ").count(),
