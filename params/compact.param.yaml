@@ -23,6 +23,8 @@
       prediction_weight: 1.0
       max_actors_per_sample: 128
     train:
+      # The committed weights' first stage ran to 2000 steps, then was continued with
+      # `itx train --steps 3000 --resume` and `--steps 8000 --resume` (docs/results.md).
       steps: 2000
       batch_size: 2
       learning_rate: 0.001
