@@ -107,6 +107,10 @@ enum Command {
         /// Steps per variant (the same for all).
         #[arg(long, default_value_t = ablation::DEFAULT_STEPS)]
         steps: usize,
+        /// Training scenes every variant learns on (the same for all) [default: the base
+        /// model's].
+        #[arg(long)]
+        train_scenes: Option<u64>,
         /// Train only this variant.
         #[arg(long)]
         only: Option<String>,
@@ -498,6 +502,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             base,
             out,
             steps,
+            train_scenes,
             only,
             no_eval,
             interact_scenes,
@@ -513,6 +518,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             eval.test.frames_per_scene = frames_per_scene;
             let options = ablation::AblationOptions {
                 steps,
+                train_scenes,
                 only,
                 eval: (!no_eval).then_some(eval),
                 progress: true,

@@ -85,7 +85,7 @@ fn detector_bits(net: &InteractionTransformerNet, example: &Example) -> Vec<u32>
 }
 
 fn frozen_settings(base: &TrainedModel, steps: usize) -> TrainParams {
-    ablation::settings(&base.config().train, steps)
+    ablation::settings(&base.config().train, steps, None)
 }
 
 #[test]
@@ -263,6 +263,7 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
         .unwrap();
     let options = |only: &str| AblationOptions {
         steps: 4,
+        train_scenes: None,
         only: Some(only.into()),
         eval: None,
         progress: false,
@@ -288,6 +289,14 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
     };
     assert!(matches!(
         ablation::run(&base, &out, &longer),
+        Err(AblationError::ConfigChanged { .. })
+    ));
+    let more_scenes = AblationOptions {
+        train_scenes: Some(base.config().train.train_scenes + 1),
+        ..options(variant.name)
+    };
+    assert!(matches!(
+        ablation::run(&base, &out, &more_scenes),
         Err(AblationError::ConfigChanged { .. })
     ));
     assert!(matches!(
@@ -382,6 +391,7 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
     };
     let options = |only: &str| AblationOptions {
         steps: 2,
+        train_scenes: None,
         only: Some(only.into()),
         eval: Some(eval.clone()),
         progress: false,
@@ -471,6 +481,7 @@ fn variants_trained_on_another_base_with_the_same_config_are_refused() {
     let out = dir.path().join("ablation");
     let options = AblationOptions {
         steps: 2,
+        train_scenes: None,
         only: Some("single_stage".into()),
         eval: None,
         progress: false,

@@ -359,15 +359,17 @@ impl Variant {
     }
 }
 
-/// The settings every variant shares: `base`'s (data, seed, batch, learning rate) with
-/// `steps` steps, and its warm-up and ground-truth-actor phases scaled by the same factor, so
-/// the schedule keeps its shape.
-pub fn settings(base: &TrainParams, steps: usize) -> TrainParams {
+/// The settings every variant shares: `base`'s (seed, batch, learning rate, frames per scene)
+/// with `steps` steps on `train_scenes` training scenes (`None`: the base model's), and its
+/// warm-up and ground-truth-actor phases scaled by the same factor as the steps, so the
+/// schedule keeps its shape.
+pub fn settings(base: &TrainParams, steps: usize, train_scenes: Option<u64>) -> TrainParams {
     let scale = |n: usize| (n as u128 * steps as u128 / base.steps.max(1) as u128) as usize;
     TrainParams {
         steps,
         warmup_steps: scale(base.warmup_steps),
         ground_truth_actor_steps: scale(base.ground_truth_actor_steps),
+        train_scenes: train_scenes.unwrap_or(base.train_scenes),
         ..base.clone()
     }
 }
@@ -400,6 +402,8 @@ pub enum AblationError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct AblationOptions {
     pub steps: usize,
+    /// Training scenes every variant learns on; `None`: the base model's.
+    pub train_scenes: Option<u64>,
     /// Run only the variant of this name.
     pub only: Option<String>,
     /// The splits variants are scored on after training; `None` trains only.
@@ -411,6 +415,7 @@ impl Default for AblationOptions {
     fn default() -> Self {
         Self {
             steps: DEFAULT_STEPS,
+            train_scenes: None,
             only: None,
             eval: Some(AblationEval::default()),
             progress: false,
@@ -442,7 +447,7 @@ pub fn run(
     out_dir: &Path,
     options: &AblationOptions,
 ) -> Result<Ablation, AblationError> {
-    let settings = settings(&base.config().train, options.steps);
+    let settings = settings(&base.config().train, options.steps, options.train_scenes);
     let runs = train(base, out_dir, options, &settings)?;
     let results = match &options.eval {
         None => None,

@@ -409,7 +409,7 @@ impl AblationResults {
             out,
             "Each variant's prediction stage trained {} steps (batch {}, learning rate {}, seed {}, \
              warm-up {} steps, ground-truth actors for the first {} steps) on the frozen detector \
-             of the base model, on the base model's data ({} training scenes × {} frames). Scored \
+             of the base model, on {} training scenes × {} frames. Scored \
              on `{}` (scenes {}–{}, {} of {} frames kept by the interact selector) and `{}` \
              (scenes {}–{}, {} frames). Cells read `ours (paper)`; AP and TCR in %, ADE, FDE and \
              L2 in cm; `n/r`: the recall is not reached at that association IoU. The base row is \
