@@ -38,6 +38,8 @@
       train_scenes: 512
       val_scenes: 2
       frames_per_scene: 4
+      # all, or interact: only the frames around blocking events (the test-interact rule).
+      frame_selection: all
       scene_warmup_s: 20.0
       ground_truth_actor_steps: 500
       checkpoint_every: 200

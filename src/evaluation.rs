@@ -7,7 +7,7 @@
 //! Memory stays bounded by one scene: BEV tensors are dropped once the model has read them,
 //! and only the small per-frame detections and labels are kept for the split's matching.
 //! `test-interact` keeps, of each scene's frames, those the interact selector
-//! ([`interact_frames`]) picks within that scene's window, so the model also runs on frames
+//! ([`crate::sim::interact::interact_frames`]) picks within that scene's window, so the model also runs on frames
 //! that are left out (the selector needs the frames after a frame to decide on it).
 
 use std::fmt;
@@ -25,7 +25,7 @@ use crate::inference::TrainedModel;
 use crate::metrics::{EvalActor, EvalConfig, EvalDetection, Evaluator, FrameEval, MetricsError};
 use crate::model::network::{NetError, StageTimes};
 use crate::ros::msgs::interaction_transformer_msgs::PredictedActor;
-use crate::sim::interact::interact_frames;
+use crate::sim::interact::InteractTrace;
 use crate::sim::{Split, TrainingSample};
 pub use crate::train::data::ground_truth_in_base;
 use crate::train::data::{scene_samples, DataError, ExampleBuilder};
@@ -355,19 +355,13 @@ pub fn evaluate_shared_detector(
 struct SceneFrames {
     /// Per frame, one evaluation per model.
     frames: Vec<Vec<FrameEval>>,
-    stamps_ns: Vec<i64>,
-    blocked: Vec<Vec<u32>>,
-    present: Vec<Vec<u32>>,
+    trace: InteractTrace,
 }
 
 impl SceneFrames {
     fn push(&mut self, sample: &TrainingSample, frame: Vec<FrameEval>) {
-        let mut ids: Vec<u32> = sample.labels.actors.iter().map(|a| a.track_id).collect();
-        ids.sort_unstable();
         self.frames.push(frame);
-        self.stamps_ns.push(sample.stamp_ns);
-        self.blocked.push(sample.blocked.clone());
-        self.present.push(ids);
+        self.trace.push(sample);
     }
 
     /// Every frame, or only those the interact selector keeps.
@@ -375,7 +369,7 @@ impl SceneFrames {
         if !interact_only {
             return self.frames;
         }
-        let kept = interact_frames(&self.stamps_ns, &self.blocked, &self.present);
+        let kept = self.trace.kept();
         let mut frames: Vec<Option<Vec<FrameEval>>> = self.frames.into_iter().map(Some).collect();
         kept.into_iter().filter_map(|k| frames[k].take()).collect()
     }
@@ -493,11 +487,11 @@ mod tests {
         for k in 0..4usize {
             scene.frames.push(vec![FrameEval::default()]);
             // Frames 1 s apart; actor 5 is blocked from frame 2 on: 5 s before it are kept.
-            scene
-                .stamps_ns
-                .push(k as i64 * 1_000_000_000 + 10_000_000_000);
-            scene.blocked.push(if k >= 2 { vec![5] } else { vec![] });
-            scene.present.push(vec![5]);
+            scene.trace.push_frame(
+                k as i64 * 1_000_000_000 + 10_000_000_000,
+                if k >= 2 { vec![5] } else { vec![] },
+                vec![5],
+            );
         }
         scene.frames[3][0].ground_truth.push(EvalActor {
             bbox: BevBox {

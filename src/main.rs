@@ -21,6 +21,7 @@ use interaction_transformer::render::{render_scene, RenderConfig, SceneRender};
 use interaction_transformer::replay::harness::{self, HarnessOptions};
 use interaction_transformer::replay::replay_frames;
 use interaction_transformer::shutdown::ShutdownSignal;
+use interaction_transformer::sim::interact::FrameSelection;
 use interaction_transformer::sim::{record_scenario, SimConfig, Split};
 use interaction_transformer::train::{self, RunOptions, TrainConfig};
 use tracing_subscriber::EnvFilter;
@@ -111,9 +112,17 @@ enum Command {
         /// model's].
         #[arg(long)]
         train_scenes: Option<u64>,
-        /// Train only this variant.
+        /// Labelled frames simulated per training and validation scene [default: the base
+        /// model's].
         #[arg(long)]
-        only: Option<String>,
+        train_frames_per_scene: Option<usize>,
+        /// Which of a training scene's frames the variants learn on: `all`, or `interact`
+        /// (only those the interact selector keeps) [default: the base model's].
+        #[arg(long, value_parser = parse_frame_selection)]
+        train_frames: Option<FrameSelection>,
+        /// Train only these variants (comma-separated names).
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
         /// Train only; score nothing.
         #[arg(long)]
         no_eval: bool,
@@ -283,6 +292,16 @@ fn parse_region(name: &str) -> Result<EvalRegion, String> {
 fn parse_split(name: &str) -> Result<Split, String> {
     Split::from_name(name)
         .ok_or_else(|| format!("`{name}` is not a split: test, test-interact, val or train"))
+}
+
+fn parse_frame_selection(name: &str) -> Result<FrameSelection, String> {
+    match name {
+        "all" => Ok(FrameSelection::All),
+        "interact" => Ok(FrameSelection::Interact),
+        _ => Err(format!(
+            "`{name}` is not a frame selection: all or interact"
+        )),
+    }
 }
 
 /// `20s`, `1.5s`, `500ms`, `2min` or a plain number of seconds → seconds.
@@ -503,6 +522,8 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             out,
             steps,
             train_scenes,
+            train_frames_per_scene,
+            train_frames,
             only,
             no_eval,
             interact_scenes,
@@ -518,7 +539,11 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             eval.test.frames_per_scene = frames_per_scene;
             let options = ablation::AblationOptions {
                 steps,
-                train_scenes,
+                train_data: ablation::TrainData {
+                    scenes: train_scenes,
+                    frames_per_scene: train_frames_per_scene,
+                    selection: train_frames,
+                },
                 only,
                 eval: (!no_eval).then_some(eval),
                 progress: true,

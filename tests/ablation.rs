@@ -11,7 +11,7 @@ use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use interaction_transformer::ablation::{
-    self, AblationError, AblationEval, AblationOptions, PaperTable, Variant,
+    self, AblationError, AblationEval, AblationOptions, PaperTable, TrainData, Variant,
 };
 use interaction_transformer::evaluation::{
     evaluate_shared_detector, evaluate_split, EvalError, SplitEval,
@@ -20,6 +20,7 @@ use interaction_transformer::inference::TrainedModel;
 use interaction_transformer::metrics::EvalConfig;
 use interaction_transformer::model::network::{ActorSource, InteractionTransformerNet};
 use interaction_transformer::model::prediction::PredictorConfig;
+use interaction_transformer::sim::interact::FrameSelection;
 use interaction_transformer::sim::{SimConfig, Split};
 use interaction_transformer::train::data::{stack, Example, ExampleBuilder};
 use interaction_transformer::train::{
@@ -68,7 +69,10 @@ fn example() -> Example {
     }
     .scene_for_samples(tiny_perception().bev.max_sweeps, 1);
     let builder = ExampleBuilder::new(tiny_perception()).unwrap();
-    builder.examples(&scene, 0..1, 1).unwrap().remove(0)
+    builder
+        .examples(&scene, 0..1, 1, FrameSelection::All)
+        .unwrap()
+        .remove(0)
 }
 
 /// Feature map and head of `net` on `example`, as raw bits.
@@ -85,7 +89,7 @@ fn detector_bits(net: &InteractionTransformerNet, example: &Example) -> Vec<u32>
 }
 
 fn frozen_settings(base: &TrainedModel, steps: usize) -> TrainParams {
-    ablation::settings(&base.config().train, steps, None)
+    ablation::settings(&base.config().train, steps, TrainData::default())
 }
 
 #[test]
@@ -263,8 +267,8 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
         .unwrap();
     let options = |only: &str| AblationOptions {
         steps: 4,
-        train_scenes: None,
-        only: Some(only.into()),
+        train_data: TrainData::default(),
+        only: vec![only.into()],
         eval: None,
         progress: false,
     };
@@ -291,14 +295,26 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
         ablation::run(&base, &out, &longer),
         Err(AblationError::ConfigChanged { .. })
     ));
-    let more_scenes = AblationOptions {
-        train_scenes: Some(base.config().train.train_scenes + 1),
-        ..options(variant.name)
-    };
-    assert!(matches!(
-        ablation::run(&base, &out, &more_scenes),
-        Err(AblationError::ConfigChanged { .. })
-    ));
+    let other_data = [
+        TrainData {
+            scenes: Some(base.config().train.train_scenes + 1),
+            ..TrainData::default()
+        },
+        TrainData {
+            selection: Some(FrameSelection::Interact),
+            ..TrainData::default()
+        },
+    ];
+    for train_data in other_data {
+        let other = AblationOptions {
+            train_data,
+            ..options(variant.name)
+        };
+        assert!(matches!(
+            ablation::run(&base, &out, &other),
+            Err(AblationError::ConfigChanged { .. })
+        ));
+    }
     assert!(matches!(
         ablation::run(&base, &out, &options("no_such_variant")),
         Err(AblationError::UnknownVariant { .. })
@@ -391,8 +407,8 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
     };
     let options = |only: &str| AblationOptions {
         steps: 2,
-        train_scenes: None,
-        only: Some(only.into()),
+        train_data: TrainData::default(),
+        only: vec![only.into()],
         eval: Some(eval.clone()),
         progress: false,
     };
@@ -481,8 +497,8 @@ fn variants_trained_on_another_base_with_the_same_config_are_refused() {
     let out = dir.path().join("ablation");
     let options = AblationOptions {
         steps: 2,
-        train_scenes: None,
-        only: Some("single_stage".into()),
+        train_data: TrainData::default(),
+        only: vec!["single_stage".into()],
         eval: None,
         progress: false,
     };

@@ -19,8 +19,11 @@ use interaction_transformer::ros::msgs::geometry_msgs::{Point, Pose, Quaternion}
 use interaction_transformer::ros::msgs::interaction_transformer_msgs::{
     ActorState, GroundTruthActor, GroundTruthActors,
 };
+use interaction_transformer::sim::interact::{FrameSelection, InteractTrace};
 use interaction_transformer::sim::SimConfig;
-use interaction_transformer::train::data::{labels_in_base, stack, Example, ExampleBuilder};
+use interaction_transformer::train::data::{
+    labels_in_base, scene_samples, stack, Example, ExampleBuilder,
+};
 use interaction_transformer::train::{self, RunOptions, TrainConfig, TrainParams};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use support::tiny::{tiny_model, tiny_perception};
@@ -37,7 +40,9 @@ fn scene() -> SimConfig {
 fn examples() -> Vec<Example> {
     let builder = ExampleBuilder::new(tiny_perception()).unwrap();
     let started = Instant::now();
-    let examples = builder.examples(&scene(), 0..1, 2).unwrap();
+    let examples = builder
+        .examples(&scene(), 0..1, 2, FrameSelection::All)
+        .unwrap();
     println!("2 examples in {:.2} s", started.elapsed().as_secs_f64());
     assert_eq!(examples.len(), 2);
     examples
@@ -57,6 +62,30 @@ fn state(stamp_ns: i64, x: f64, y: f64, yaw: f64) -> ActorState {
         vx: 0.0,
         vy: 0.0,
     }
+}
+
+#[test]
+fn the_interact_selection_trains_on_exactly_the_frames_around_blocking_events() {
+    // 20 s of traffic: seed 9 has a blocking event among its first ten frames, seed 8 none.
+    let template = SimConfig::default().scene_for_samples(tiny_perception().bev.max_sweeps, 10);
+    let mut trace = InteractTrace::default();
+    for sample in scene_samples(&template, 9, 10).unwrap() {
+        trace.push(&sample.unwrap());
+    }
+    let kept = trace.kept();
+    assert!(
+        !kept.is_empty() && kept.len() < 10,
+        "seed 9 should keep some but not all of its frames: {kept:?}"
+    );
+    let builder = ExampleBuilder::new(tiny_perception()).unwrap();
+    let all = builder
+        .examples(&template, 9..10, 10, FrameSelection::All)
+        .unwrap();
+    let selected = builder
+        .examples(&template, 8..10, 10, FrameSelection::Interact)
+        .unwrap();
+    let expected: Vec<&Example> = kept.iter().map(|&k| &all[k]).collect();
+    assert_eq!(selected.iter().collect::<Vec<_>>(), expected);
 }
 
 #[test]

@@ -21,6 +21,7 @@ use crate::model::prediction::{
     PredictionLossConfig, PredictorConfig, RelativeFrame, ResBlockConfig, SecondStageConfig,
     SocialPoolConfig,
 };
+use crate::sim::interact::FrameSelection;
 use crate::train::{
     checkpoint_step, FrozenDetector, RunOptions, TrainConfig, TrainError, TrainParams,
 };
@@ -359,17 +360,30 @@ impl Variant {
     }
 }
 
-/// The settings every variant shares: `base`'s (seed, batch, learning rate, frames per scene)
-/// with `steps` steps on `train_scenes` training scenes (`None`: the base model's), and its
-/// warm-up and ground-truth-actor phases scaled by the same factor as the steps, so the
-/// schedule keeps its shape.
-pub fn settings(base: &TrainParams, steps: usize, train_scenes: Option<u64>) -> TrainParams {
+/// What every variant trains on where it differs from the base model's data; `None` keeps the
+/// base model's value.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TrainData {
+    /// Training scenes (`train.train_scenes`).
+    pub scenes: Option<u64>,
+    /// Labelled frames simulated per scene (`train.frames_per_scene`).
+    pub frames_per_scene: Option<usize>,
+    /// Which of a training scene's frames are used (`train.frame_selection`).
+    pub selection: Option<FrameSelection>,
+}
+
+/// The settings every variant shares: `base`'s (seed, batch, learning rate) with `steps` steps
+/// on `data`, and its warm-up and ground-truth-actor phases scaled by the same factor as the
+/// steps, so the schedule keeps its shape.
+pub fn settings(base: &TrainParams, steps: usize, data: TrainData) -> TrainParams {
     let scale = |n: usize| (n as u128 * steps as u128 / base.steps.max(1) as u128) as usize;
     TrainParams {
         steps,
         warmup_steps: scale(base.warmup_steps),
         ground_truth_actor_steps: scale(base.ground_truth_actor_steps),
-        train_scenes: train_scenes.unwrap_or(base.train_scenes),
+        train_scenes: data.scenes.unwrap_or(base.train_scenes),
+        frames_per_scene: data.frames_per_scene.unwrap_or(base.frames_per_scene),
+        frame_selection: data.selection.unwrap_or(base.frame_selection),
         ..base.clone()
     }
 }
@@ -402,10 +416,10 @@ pub enum AblationError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct AblationOptions {
     pub steps: usize,
-    /// Training scenes every variant learns on; `None`: the base model's.
-    pub train_scenes: Option<u64>,
-    /// Run only the variant of this name.
-    pub only: Option<String>,
+    /// What every variant learns on.
+    pub train_data: TrainData,
+    /// Run only the variants of these names (every variant when empty).
+    pub only: Vec<String>,
     /// The splits variants are scored on after training; `None` trains only.
     pub eval: Option<AblationEval>,
     pub progress: bool,
@@ -415,8 +429,8 @@ impl Default for AblationOptions {
     fn default() -> Self {
         Self {
             steps: DEFAULT_STEPS,
-            train_scenes: None,
-            only: None,
+            train_data: TrainData::default(),
+            only: Vec::new(),
             eval: Some(AblationEval::default()),
             progress: false,
         }
@@ -447,7 +461,7 @@ pub fn run(
     out_dir: &Path,
     options: &AblationOptions,
 ) -> Result<Ablation, AblationError> {
-    let settings = settings(&base.config().train, options.steps, options.train_scenes);
+    let settings = settings(&base.config().train, options.steps, options.train_data);
     let runs = train(base, out_dir, options, &settings)?;
     let results = match &options.eval {
         None => None,
@@ -469,18 +483,23 @@ fn train(
     options: &AblationOptions,
     settings: &TrainParams,
 ) -> Result<Vec<VariantRun>, AblationError> {
-    let selected: Vec<&'static Variant> = match &options.only {
-        None => VARIANTS.iter().collect(),
-        Some(name) => vec![
-            Variant::find(name).ok_or_else(|| AblationError::UnknownVariant {
-                name: name.clone(),
-                known: VARIANTS
-                    .iter()
-                    .map(|v| v.name)
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })?,
-        ],
+    let selected: Vec<&'static Variant> = if options.only.is_empty() {
+        VARIANTS.iter().collect()
+    } else {
+        options
+            .only
+            .iter()
+            .map(|name| {
+                Variant::find(name).ok_or_else(|| AblationError::UnknownVariant {
+                    name: name.clone(),
+                    known: VARIANTS
+                        .iter()
+                        .map(|v| v.name)
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })
+            })
+            .collect::<Result<_, _>>()?
     };
     let failed = |variant: &Variant| {
         let variant = variant.name.to_owned();

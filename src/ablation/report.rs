@@ -20,6 +20,7 @@ use crate::evaluation::{evaluate_shared_detector, SplitEval, SplitResult};
 use crate::inference::TrainedModel;
 use crate::metrics::{AtRecall, DisplacementMetric, RecallMetrics};
 use crate::model::prediction::{AttentionNormalization, RelativeFrame};
+use crate::sim::interact::FrameSelection;
 use crate::sim::Split;
 use crate::train::TrainParams;
 
@@ -399,6 +400,17 @@ impl Variant {
     }
 }
 
+/// The training frames of `settings`, in words.
+fn training_frames(settings: &TrainParams) -> String {
+    let (scenes, frames) = (settings.train_scenes, settings.frames_per_scene);
+    match settings.frame_selection {
+        FrameSelection::All => format!("{scenes} training scenes × {frames} frames"),
+        FrameSelection::Interact => format!(
+            "the frames the interact selector keeps of {scenes} training scenes × {frames} frames"
+        ),
+    }
+}
+
 impl AblationResults {
     /// The generated block: how the numbers were made, then Tables III, IV, I and II, each
     /// cell `ours (paper)`.
@@ -409,7 +421,7 @@ impl AblationResults {
             out,
             "Each variant's prediction stage trained {} steps (batch {}, learning rate {}, seed {}, \
              warm-up {} steps, ground-truth actors for the first {} steps) on the frozen detector \
-             of the base model, on {} training scenes × {} frames. Scored \
+             of the base model, on {}. Scored \
              on `{}` (scenes {}–{}, {} of {} frames kept by the interact selector) and `{}` \
              (scenes {}–{}, {} frames). Cells read `ours (paper)`; AP and TCR in %, ADE, FDE and \
              L2 in cm; `n/r`: the recall is not reached at that association IoU. The base row is \
@@ -420,8 +432,7 @@ impl AblationResults {
             s.seed,
             s.warmup_steps,
             s.ground_truth_actor_steps,
-            s.train_scenes,
-            s.frames_per_scene,
+            training_frames(s),
             self.eval.interact.split.name(),
             self.base.interact.seeds[0],
             self.base.interact.seeds[1] - 1,

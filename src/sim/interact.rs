@@ -5,7 +5,10 @@
 //! future depending on whether the actor is entering or leaving the blocking status" (§IV,
 //! ATG4D-interact) — the 5 s before an actor becomes blocked, the 5 s after it is released.
 
+use serde::{Deserialize, Serialize};
+
 use super::road::LaneId;
+use super::sample::TrainingSample;
 
 /// Speed below which an actor counts as stopped [m/s].
 pub const BLOCKED_SPEED_MPS: f64 = 0.2;
@@ -79,6 +82,47 @@ pub fn interact_frames(
                 .any(|&(start, end)| (start..=end).contains(&stamps_ns[k]))
         })
         .collect()
+}
+
+/// Which of a scene's labelled frames are used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameSelection {
+    /// Every frame.
+    #[default]
+    All,
+    /// Only the frames [`interact_frames`] keeps (ATG4D-interact's rule).
+    Interact,
+}
+
+/// What [`interact_frames`] needs of each frame of a scene, gathered frame by frame.
+#[derive(Debug, Default)]
+pub struct InteractTrace {
+    stamps_ns: Vec<i64>,
+    blocked: Vec<Vec<u32>>,
+    present: Vec<Vec<u32>>,
+}
+
+impl InteractTrace {
+    /// Records the scene's next frame.
+    pub fn push(&mut self, sample: &TrainingSample) {
+        let present = sample.labels.actors.iter().map(|a| a.track_id).collect();
+        self.push_frame(sample.stamp_ns, sample.blocked.clone(), present);
+    }
+
+    /// Records the next frame from its stamp [ns], blocked ids (ascending, from [`blocked`])
+    /// and the ids of the labelled actors present, in any order.
+    pub fn push_frame(&mut self, stamp_ns: i64, blocked: Vec<u32>, mut present: Vec<u32>) {
+        present.sort_unstable();
+        self.stamps_ns.push(stamp_ns);
+        self.blocked.push(blocked);
+        self.present.push(present);
+    }
+
+    /// Indices of the recorded frames the interact selector keeps.
+    pub fn kept(&self) -> Vec<usize> {
+        interact_frames(&self.stamps_ns, &self.blocked, &self.present)
+    }
 }
 
 #[cfg(test)]

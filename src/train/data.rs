@@ -21,6 +21,7 @@ use crate::model::labels::{FUTURE_STEPS, FUTURE_STEP_S};
 use crate::model::ActorLabel;
 use crate::ros::msgs::geometry_msgs::Quaternion;
 use crate::ros::msgs::interaction_transformer_msgs::GroundTruthActors;
+use crate::sim::interact::{FrameSelection, InteractTrace};
 use crate::sim::{SimConfig, SimError, TrainingSample, TrainingSamples};
 use crate::tf::{TfBuffer, TfConfig, TfError};
 
@@ -218,20 +219,34 @@ impl ExampleBuilder {
         })
     }
 
-    /// `frames_per_scene` examples from each seed of `seeds` (scenario `template` with the seed
-    /// replaced), in seed order; scenes are simulated in parallel.
+    /// The examples of the frames `selection` keeps of the first `frames_per_scene` of each
+    /// seed of `seeds` (scenario `template` with the seed replaced), in seed order; scenes are
+    /// simulated in parallel.
     pub fn examples(
         &self,
         template: &SimConfig,
         seeds: Range<u64>,
         frames_per_scene: usize,
+        selection: FrameSelection,
     ) -> Result<Vec<Example>, DataError> {
         let scenes: Vec<Result<Vec<Example>, DataError>> = seeds
             .into_par_iter()
-            .map(|seed| {
-                scene_samples(template, seed, frames_per_scene)?
+            .map(|seed| match selection {
+                FrameSelection::All => scene_samples(template, seed, frames_per_scene)?
                     .map(|sample| self.example(&sample?))
-                    .collect()
+                    .collect(),
+                FrameSelection::Interact => {
+                    // The selector decides on a frame from the ones after it: hold them all.
+                    let samples = scene_samples(template, seed, frames_per_scene)?
+                        .collect::<Result<Vec<_>, _>>()?;
+                    let mut trace = InteractTrace::default();
+                    samples.iter().for_each(|sample| trace.push(sample));
+                    trace
+                        .kept()
+                        .into_iter()
+                        .map(|k| self.example(&samples[k]))
+                        .collect()
+                }
             })
             .collect();
         let mut examples = Vec::new();

@@ -9,7 +9,8 @@
 //!
 //! Memory: the cache holds `C_f · H/s · W/s` f32 per example (compact: 64 · 64 · 64 · 4 B =
 //! 1 MiB) plus its detections, at most [`MAX_CACHE_BYTES`] in all, checked before any scene is
-//! simulated. Training frames are built [`SCENES_PER_CHUNK`] scenes at a time, so their BEV
+//! simulated (with the interact selector, whose count is known only after simulating, before
+//! each chunk is cached). Training frames are built [`SCENES_PER_CHUNK`] scenes at a time, so their BEV
 //! inputs (compact: 11 MiB each when densified) are never all held at once.
 
 use std::path::Path;
@@ -26,6 +27,7 @@ use crate::inference::TrainedModel;
 use crate::model::network::{ActorSource, InteractionTransformerNet};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::{try_init_seeded, ActorLabel, Detection};
+use crate::sim::interact::FrameSelection;
 
 /// Largest feature cache (training and validation examples together) [bytes].
 pub const MAX_CACHE_BYTES: usize = 4 << 30;
@@ -71,17 +73,27 @@ impl<'a> FrozenDetector<'a> {
             model.bev.grid.rows() / stride,
             model.bev.grid.cols() / stride,
         ];
-        let examples = (config.train.train_scenes + config.train.val_scenes)
-            .saturating_mul(config.train.frames_per_scene as u64);
-        let bytes = examples.saturating_mul(4 * feature_shape.iter().product::<usize>() as u64);
-        if bytes > MAX_CACHE_BYTES as u64 {
-            return Err(TrainError::Mismatch(format!(
-                "caching the frozen detector's features of {examples} examples needs {bytes} \
-                 bytes, more than {MAX_CACHE_BYTES}"
-            )));
+        let frames = config.train.frames_per_scene;
+        let example_bytes = 4 * feature_shape.iter().product::<usize>() as u64;
+        let too_many = |examples: u64| {
+            let bytes = examples.saturating_mul(example_bytes);
+            (bytes > MAX_CACHE_BYTES as u64).then(|| {
+                TrainError::Mismatch(format!(
+                    "caching the frozen detector's features of {examples} examples needs \
+                     {bytes} bytes, more than {MAX_CACHE_BYTES}"
+                ))
+            })
+        };
+        let val_examples = config.train.val_scenes.saturating_mul(frames as u64);
+        // How many frames the interact selector keeps is known only once they are simulated.
+        if config.train.frame_selection == FrameSelection::All {
+            let train_examples = config.train.train_scenes.saturating_mul(frames as u64);
+            if let Some(e) = too_many(train_examples + val_examples) {
+                return Err(e);
+            }
         }
         let builder = ExampleBuilder::new(config.perception.clone())?;
-        let frames = config.train.frames_per_scene;
+        let selection = config.train.frame_selection;
         let template = config.scene_template(frames);
         let net = base.net();
         let batch_size = config.train.batch_size;
@@ -97,11 +109,14 @@ impl<'a> FrozenDetector<'a> {
         let mut first = seeds.start;
         while first < seeds.end {
             let last = (first + SCENES_PER_CHUNK).min(seeds.end);
-            let chunk = builder.examples(&template, first..last, frames)?;
+            let chunk = builder.examples(&template, first..last, frames, selection)?;
+            if let Some(e) = too_many((frozen.train.len() + chunk.len()) as u64 + val_examples) {
+                return Err(e);
+            }
             frozen.train.extend(frozen.cache(net, &chunk)?);
             first = last;
         }
-        let val = builder.examples(&template, config.val_seeds(), frames)?;
+        let val = builder.examples(&template, config.val_seeds(), frames, FrameSelection::All)?;
         if !val.is_empty() {
             let report = super::validation::validate(net, &val, batch_size, base.device())?;
             frozen.detector_report = Some(report);

@@ -33,6 +33,7 @@ use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::try_init_seeded;
+use crate::sim::interact::FrameSelection;
 use crate::sim::{SimConfig, Split};
 use data::{stack, DataError, Example, ExampleBuilder};
 pub use frozen::{FrozenDetector, MAX_CACHE_BYTES};
@@ -212,8 +213,13 @@ fn train_whole_network(
     let frames = config.train.frames_per_scene;
     let template = config.scene_template(frames);
     let data = FrameData {
-        train: builder.examples(&template, config.train_seeds(), frames)?,
-        val: builder.examples(&template, config.val_seeds(), frames)?,
+        train: builder.examples(
+            &template,
+            config.train_seeds(),
+            frames,
+            config.train.frame_selection,
+        )?,
+        val: builder.examples(&template, config.val_seeds(), frames, FrameSelection::All)?,
     };
     let train_device = device.clone().autodiff();
     let mut model = try_init_seeded(&train_device, config.train.seed, || {

@@ -5,6 +5,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::model::network::ModelConfig;
+use crate::sim::interact::FrameSelection;
+
+/// Most frames a scene may simulate when only the interact selector's are kept: the selector
+/// decides on a frame from the ones after it, so a scene's samples (about 8 MB each with their
+/// ten sweeps) are held at once.
+pub const MAX_INTERACT_FRAMES_PER_SCENE: usize = 50;
 
 /// Which widths the model is built with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -77,8 +83,10 @@ pub struct TrainParams {
     pub train_scenes: u64,
     /// Validation scenes: the first `val_scenes` seeds of the val split.
     pub val_scenes: u64,
-    /// Labelled frames taken from each scene (10 Hz, consecutive).
+    /// Labelled frames simulated in each scene (10 Hz, consecutive).
     pub frames_per_scene: usize,
+    /// Which of each training scene's frames are trained on (validation uses all of its).
+    pub frame_selection: FrameSelection,
     /// Simulated traffic time before a scene's first frame [s].
     pub scene_warmup_s: f64,
     /// The prediction stage trains on ground-truth boxes for this many steps, then on the
@@ -101,6 +109,7 @@ impl Default for TrainParams {
             train_scenes: 64,
             val_scenes: 2,
             frames_per_scene: 4,
+            frame_selection: FrameSelection::All,
             scene_warmup_s: 20.0,
             ground_truth_actor_steps: 500,
             checkpoint_every: 200,
@@ -131,6 +140,14 @@ impl TrainParams {
         }
         if self.frames_per_scene == 0 || self.frames_per_scene > 200 {
             return bad("frames_per_scene must be in 1..=200");
+        }
+        if self.frame_selection == FrameSelection::Interact
+            && self.frames_per_scene > MAX_INTERACT_FRAMES_PER_SCENE
+        {
+            return Err(ConfigError::Invalid(format!(
+                "train.frames_per_scene must be at most {MAX_INTERACT_FRAMES_PER_SCENE} with \
+                 frame_selection: interact"
+            )));
         }
         if !(self.scene_warmup_s.is_finite() && (0.0..=600.0).contains(&self.scene_warmup_s)) {
             return bad("scene_warmup_s must be in [0, 600]");
