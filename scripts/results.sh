@@ -17,5 +17,8 @@ $itx eval --split test-interact --scenes 120 --frames-per-scene 10 \
     --json docs/eval/test_interact.json --markdown docs/eval/test_interact.md
 $itx eval --split test --scenes 2 --frames-per-scene 4 --json docs/eval_test_small.json
 if [ "${1:-}" = "--ablate" ]; then
-    $itx ablate --out ablation --results docs/results.md
+    # Four times the default steps on twice the base model's training scenes: about 70 min on
+    # two cores (estimated from its measured parts); an interrupted run resumes from the
+    # variants' checkpoints.
+    $itx ablate --steps 12000 --train-scenes 1000 --out ablation --results docs/results.md
 fi

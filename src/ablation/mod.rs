@@ -27,10 +27,11 @@ use crate::train::{
 };
 pub use report::{AblationEval, AblationResults};
 
-/// Steps every variant trains by default. On the committed detector the 12 variants train in
-/// about 7 min on two CPU cores (measured), after about 4 min caching the frozen detector's
-/// outputs on its 1 024 training frames; a weaker detector hands the prediction stage more
-/// boxes per frame, and the steps of the recurrent Transformers grow with their square.
+/// Steps every variant trains by default: the quick run. On the committed detector the 12
+/// variants train in about 11 min on two CPU cores (measured), after about 13 min caching the
+/// frozen detector's outputs on its 2 048 training frames; a weaker detector hands the
+/// prediction stage more boxes per frame, and the steps of the recurrent Transformers grow
+/// with their square. `docs/results.md` holds a four times longer run on twice the frames.
 pub const DEFAULT_STEPS: usize = 3000;
 
 /// Largest variant `config.json` read back [bytes].
