@@ -29,8 +29,9 @@ use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::{try_init_seeded, ActorLabel, Detection};
 use crate::sim::interact::FrameSelection;
 
-/// Largest feature cache (training and validation examples together) [bytes].
-pub const MAX_CACHE_BYTES: usize = 4 << 30;
+/// Largest feature cache (training and validation examples together) [bytes]: about 8 000
+/// compact examples, which a machine with 16 GiB of memory holds beside the rest of the run.
+pub const MAX_CACHE_BYTES: usize = 8 << 30;
 /// Training scenes simulated and run through the detector together.
 const SCENES_PER_CHUNK: u64 = 4;
 
