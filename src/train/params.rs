@@ -180,3 +180,33 @@ pub fn read_sections(
     train.validate()?;
     Ok((perception, model, train))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_interact_selection_is_read_by_name_and_bounds_the_frames_held() {
+        let mut params = RosParams::default();
+        params
+            .set_override("train.frame_selection:=interact")
+            .unwrap();
+        params.set_override("train.frames_per_scene:=10").unwrap();
+        let (_, _, train) = read_sections(&params).unwrap();
+        assert_eq!(train.frame_selection, FrameSelection::Interact);
+
+        let too_many = MAX_INTERACT_FRAMES_PER_SCENE + 1;
+        params
+            .set_override(&format!("train.frames_per_scene:={too_many}"))
+            .unwrap();
+        let err = read_sections(&params).unwrap_err().to_string();
+        assert!(err.contains("frame_selection: interact"), "{err}");
+        params.set_override("train.frame_selection:=all").unwrap();
+        assert!(read_sections(&params).is_ok(), "all frames may be more");
+
+        params
+            .set_override("train.frame_selection:=blocked")
+            .unwrap();
+        assert!(read_sections(&params).is_err());
+    }
+}
