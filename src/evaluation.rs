@@ -7,8 +7,10 @@
 //! Memory stays bounded by one scene: BEV tensors are dropped once the model has read them,
 //! and only the small per-frame detections and labels are kept for the split's matching.
 //! `test-interact` keeps, of each scene's frames, those the interact selector
-//! ([`crate::sim::interact::interact_frames`]) picks within that scene's window, so the model also runs on frames
-//! that are left out (the selector needs the frames after a frame to decide on it).
+//! ([`crate::sim::interact::interact_frames`]) picks within that scene's window. The selector
+//! needs the frames after a frame to decide on it, so each simulated sample waits (at most 5 s
+//! of frames, [`FrameSelector`]) until it is known to be kept, and the model runs only on
+//! the kept ones.
 
 use std::fmt;
 use std::ops::Range;
@@ -25,7 +27,7 @@ use crate::inference::TrainedModel;
 use crate::metrics::{EvalActor, EvalConfig, EvalDetection, Evaluator, FrameEval, MetricsError};
 use crate::model::network::{NetError, StageTimes};
 use crate::ros::msgs::interaction_transformer_msgs::PredictedActor;
-use crate::sim::interact::InteractTrace;
+use crate::sim::interact::{FrameSelection, FrameSelector};
 use crate::sim::{Split, TrainingSample};
 pub use crate::train::data::ground_truth_in_base;
 use crate::train::data::{scene_samples, DataError, ExampleBuilder};
@@ -308,30 +310,37 @@ pub fn evaluate_shared_detector(
     let mut evaluators: Vec<Evaluator> = models.iter().map(|_| Evaluator::default()).collect();
     let mut inference = vec![InferenceTime::default(); models.len()];
     let (mut simulated, mut evaluated) = (0, 0);
+    let selection = if options.split.interact_only() {
+        FrameSelection::Interact
+    } else {
+        FrameSelection::All
+    };
     for seed in seeds.clone() {
         bar.set_message(format!("scene {seed}"));
-        let mut scene = SceneFrames::default();
-        for (index, sample) in scene_samples(&template, seed, options.frames_per_scene)?.enumerate()
-        {
-            let sample = sample?;
+        let mut score = |(index, sample): (usize, TrainingSample)| -> Result<(), EvalError> {
             let input = builder.frame(&sample)?;
             let scored =
                 shared_detector_frame(models, &input.bev, &input.ground_truth, seed, index)?;
-            let mut evals = Vec::with_capacity(models.len());
-            for ((eval, times), time) in scored.into_iter().zip(&mut inference) {
+            for ((eval, times), (evaluator, time)) in scored
+                .into_iter()
+                .zip(evaluators.iter_mut().zip(&mut inference))
+            {
                 time.add(&times);
-                evals.push(eval);
-            }
-            scene.push(&sample, evals);
-            bar.inc(1);
-        }
-        simulated += scene.frames.len();
-        for evals in scene.scored(options.split.interact_only()) {
-            for (eval, evaluator) in evals.into_iter().zip(&mut evaluators) {
                 evaluator.add(eval)?;
             }
             evaluated += 1;
+            Ok(())
+        };
+        let mut selector = FrameSelector::new(selection);
+        for sample in scene_samples(&template, seed, options.frames_per_scene)? {
+            selector
+                .push(sample?)
+                .into_iter()
+                .try_for_each(&mut score)?;
+            simulated += 1;
+            bar.inc(1);
         }
+        selector.finish().into_iter().try_for_each(&mut score)?;
     }
     bar.finish_and_clear();
     evaluators
@@ -348,31 +357,6 @@ pub fn evaluate_shared_detector(
             })
         })
         .collect()
-}
-
-/// A scene's frames, scored by each model, and what the interact selector needs of each.
-#[derive(Default)]
-struct SceneFrames {
-    /// Per frame, one evaluation per model.
-    frames: Vec<Vec<FrameEval>>,
-    trace: InteractTrace,
-}
-
-impl SceneFrames {
-    fn push(&mut self, sample: &TrainingSample, frame: Vec<FrameEval>) {
-        self.frames.push(frame);
-        self.trace.push(sample);
-    }
-
-    /// Every frame, or only those the interact selector keeps.
-    fn scored(self, interact_only: bool) -> Vec<Vec<FrameEval>> {
-        if !interact_only {
-            return self.frames;
-        }
-        let kept = self.trace.kept();
-        let mut frames: Vec<Option<Vec<FrameEval>>> = self.frames.into_iter().map(Some).collect();
-        kept.into_iter().filter_map(|k| frames[k].take()).collect()
-    }
 }
 
 fn progress_bar(visible: bool, frames: u64) -> ProgressBar {
@@ -479,33 +463,5 @@ mod tests {
             evaluator.add(frame_eval(&[bad], Vec::new())),
             Err(MetricsError::InvalidActor { index: 0, .. })
         ));
-    }
-
-    #[test]
-    fn interact_selection_keeps_only_the_frames_around_events() {
-        let mut scene = SceneFrames::default();
-        for k in 0..4usize {
-            scene.frames.push(vec![FrameEval::default()]);
-            // Frames 1 s apart; actor 5 is blocked from frame 2 on: 5 s before it are kept.
-            scene.trace.push_frame(
-                k as i64 * 1_000_000_000 + 10_000_000_000,
-                if k >= 2 { vec![5] } else { vec![] },
-                vec![5],
-            );
-        }
-        scene.frames[3][0].ground_truth.push(EvalActor {
-            bbox: BevBox {
-                x_m: 0.0,
-                y_m: 0.0,
-                length_m: 1.0,
-                width_m: 1.0,
-                yaw_rad: 0.0,
-            },
-            num_lidar_points: 1,
-            future: Vec::new(),
-        });
-        let kept = scene.scored(true);
-        assert_eq!(kept.len(), 3, "frames 0..=2 precede the entry");
-        assert!(kept.iter().all(|f| f[0].ground_truth.is_empty()));
     }
 }

@@ -5,6 +5,8 @@
 //! future depending on whether the actor is entering or leaving the blocking status" (§IV,
 //! ATG4D-interact) — the 5 s before an actor becomes blocked, the 5 s after it is released.
 
+use std::collections::VecDeque;
+
 use serde::{Deserialize, Serialize};
 
 use super::road::LaneId;
@@ -106,22 +108,81 @@ pub struct InteractTrace {
 impl InteractTrace {
     /// Records the scene's next frame.
     pub fn push(&mut self, sample: &TrainingSample) {
-        let present = sample.labels.actors.iter().map(|a| a.track_id).collect();
-        self.push_frame(sample.stamp_ns, sample.blocked.clone(), present);
-    }
-
-    /// Records the next frame from its stamp [ns], blocked ids (ascending, from [`blocked`])
-    /// and the ids of the labelled actors present, in any order.
-    pub fn push_frame(&mut self, stamp_ns: i64, blocked: Vec<u32>, mut present: Vec<u32>) {
+        let mut present: Vec<u32> = sample.labels.actors.iter().map(|a| a.track_id).collect();
         present.sort_unstable();
-        self.stamps_ns.push(stamp_ns);
-        self.blocked.push(blocked);
+        self.stamps_ns.push(sample.stamp_ns);
+        self.blocked.push(sample.blocked.clone());
         self.present.push(present);
     }
 
     /// Indices of the recorded frames the interact selector keeps.
     pub fn kept(&self) -> Vec<usize> {
         interact_frames(&self.stamps_ns, &self.blocked, &self.present)
+    }
+}
+
+/// A scene's samples, pushed in order, handed back with their frame index as `selection` keeps
+/// them. [`FrameSelection::Interact`] decides on a frame only once the scene has run
+/// [`EVENT_WINDOW_S`] past it (no later event can reach back further), so it holds at most
+/// that much of the scene — about 50 samples at 10 Hz — whatever the scene's length.
+#[derive(Debug)]
+pub struct FrameSelector {
+    selection: FrameSelection,
+    trace: InteractTrace,
+    /// Frames not yet decided on, oldest first.
+    pending: VecDeque<(usize, TrainingSample)>,
+}
+
+impl FrameSelector {
+    pub fn new(selection: FrameSelection) -> Self {
+        Self {
+            selection,
+            trace: InteractTrace::default(),
+            pending: VecDeque::new(),
+        }
+    }
+
+    /// Records the scene's next sample; returns the earlier ones (and this one) now known to be
+    /// kept, in frame order.
+    pub fn push(&mut self, sample: TrainingSample) -> Vec<(usize, TrainingSample)> {
+        let index = self.trace.stamps_ns.len();
+        self.trace.push(&sample);
+        if self.selection == FrameSelection::All {
+            return vec![(index, sample)];
+        }
+        self.pending.push_back((index, sample));
+        self.release(false)
+    }
+
+    /// The scene has ended: the held samples that are kept, in frame order.
+    pub fn finish(mut self) -> Vec<(usize, TrainingSample)> {
+        self.release(true)
+    }
+
+    fn release(&mut self, scene_ended: bool) -> Vec<(usize, TrainingSample)> {
+        let window_ns = (EVENT_WINDOW_S * 1e9) as i64;
+        let newest_ns = self.trace.stamps_ns.last().copied().unwrap_or(i64::MIN);
+        let decided =
+            |sample: &TrainingSample| scene_ended || newest_ns - sample.stamp_ns > window_ns;
+        if !self
+            .pending
+            .front()
+            .is_some_and(|(_, sample)| decided(sample))
+        {
+            return Vec::new();
+        }
+        let kept = self.trace.kept();
+        let mut out = Vec::new();
+        while let Some((index, sample)) = self.pending.pop_front() {
+            if !decided(&sample) {
+                self.pending.push_front((index, sample));
+                break;
+            }
+            if kept.binary_search(&index).is_ok() {
+                out.push((index, sample));
+            }
+        }
+        out
     }
 }
 
@@ -161,6 +222,53 @@ mod tests {
             occ(10, Some(3), 5.0, 0.0, false), // gap 1 m to 9 → blocked
         ];
         assert_eq!(blocked(&actors), vec![2, 7, 10]);
+    }
+
+    #[test]
+    fn the_selector_streams_the_kept_frames_holding_at_most_the_event_window() {
+        use crate::ros::msgs::interaction_transformer_msgs::{GroundTruthActor, GroundTruthActors};
+        // 20 s at 10 Hz; actor 3 is blocked from 8.0 s to 11.9 s.
+        let sample = |k: i64| TrainingSample {
+            stamp_ns: k * 100_000_000,
+            sweeps: Vec::new(),
+            tf: Vec::new(),
+            tf_static: Default::default(),
+            camera: None,
+            map: Default::default(),
+            labels: GroundTruthActors {
+                actors: vec![GroundTruthActor {
+                    track_id: 3,
+                    ..Default::default()
+                }],
+                ..Default::default()
+            },
+            blocked: if (80..120).contains(&k) {
+                vec![3]
+            } else {
+                vec![]
+            },
+        };
+        let expected: Vec<usize> = (30..=80).chain(120..=170).collect();
+        let mut selector = FrameSelector::new(FrameSelection::Interact);
+        let (mut kept, mut most_held) = (Vec::new(), 0);
+        for k in 0..200 {
+            for (index, sample) in selector.push(sample(k)) {
+                assert_eq!(sample.stamp_ns, index as i64 * 100_000_000);
+                kept.push(index);
+            }
+            most_held = most_held.max(selector.pending.len());
+        }
+        assert!(
+            kept.len() > 50,
+            "frames are handed back before the scene ends"
+        );
+        kept.extend(selector.finish().into_iter().map(|(index, _)| index));
+        assert_eq!(kept, expected);
+        assert_eq!(most_held, 51, "5 s of frames ahead, both ends included");
+
+        let mut all = FrameSelector::new(FrameSelection::All);
+        assert_eq!(all.push(sample(0)).len(), 1, "every frame, at once");
+        assert!(all.finish().is_empty());
     }
 
     #[test]

@@ -21,7 +21,7 @@ use crate::model::labels::{FUTURE_STEPS, FUTURE_STEP_S};
 use crate::model::ActorLabel;
 use crate::ros::msgs::geometry_msgs::Quaternion;
 use crate::ros::msgs::interaction_transformer_msgs::GroundTruthActors;
-use crate::sim::interact::{FrameSelection, InteractTrace};
+use crate::sim::interact::{FrameSelection, FrameSelector};
 use crate::sim::{SimConfig, SimError, TrainingSample, TrainingSamples};
 use crate::tf::{TfBuffer, TfConfig, TfError};
 
@@ -231,22 +231,18 @@ impl ExampleBuilder {
     ) -> Result<Vec<Example>, DataError> {
         let scenes: Vec<Result<Vec<Example>, DataError>> = seeds
             .into_par_iter()
-            .map(|seed| match selection {
-                FrameSelection::All => scene_samples(template, seed, frames_per_scene)?
-                    .map(|sample| self.example(&sample?))
-                    .collect(),
-                FrameSelection::Interact => {
-                    // The selector decides on a frame from the ones after it: hold them all.
-                    let samples = scene_samples(template, seed, frames_per_scene)?
-                        .collect::<Result<Vec<_>, _>>()?;
-                    let mut trace = InteractTrace::default();
-                    samples.iter().for_each(|sample| trace.push(sample));
-                    trace
-                        .kept()
-                        .into_iter()
-                        .map(|k| self.example(&samples[k]))
-                        .collect()
+            .map(|seed| {
+                let mut selector = FrameSelector::new(selection);
+                let mut examples = Vec::new();
+                for sample in scene_samples(template, seed, frames_per_scene)? {
+                    for (_, kept) in selector.push(sample?) {
+                        examples.push(self.example(&kept)?);
+                    }
                 }
+                for (_, kept) in selector.finish() {
+                    examples.push(self.example(&kept)?);
+                }
+                Ok(examples)
             })
             .collect();
         let mut examples = Vec::new();

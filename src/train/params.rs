@@ -7,11 +7,6 @@ use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::model::network::ModelConfig;
 use crate::sim::interact::FrameSelection;
 
-/// Most frames a scene may simulate when only the interact selector's are kept: the selector
-/// decides on a frame from the ones after it, so a scene's samples (about 8 MB each with their
-/// ten sweeps) are held at once.
-pub const MAX_INTERACT_FRAMES_PER_SCENE: usize = 50;
-
 /// Which widths the model is built with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -141,14 +136,6 @@ impl TrainParams {
         if self.frames_per_scene == 0 || self.frames_per_scene > 200 {
             return bad("frames_per_scene must be in 1..=200");
         }
-        if self.frame_selection == FrameSelection::Interact
-            && self.frames_per_scene > MAX_INTERACT_FRAMES_PER_SCENE
-        {
-            return Err(ConfigError::Invalid(format!(
-                "train.frames_per_scene must be at most {MAX_INTERACT_FRAMES_PER_SCENE} with \
-                 frame_selection: interact"
-            )));
-        }
         if !(self.scene_warmup_s.is_finite() && (0.0..=600.0).contains(&self.scene_warmup_s)) {
             return bad("scene_warmup_s must be in [0, 600]");
         }
@@ -186,23 +173,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_interact_selection_is_read_by_name_and_bounds_the_frames_held() {
+    fn the_frame_selection_is_read_by_name() {
         let mut params = RosParams::default();
         params
             .set_override("train.frame_selection:=interact")
             .unwrap();
-        params.set_override("train.frames_per_scene:=10").unwrap();
+        params.set_override("train.frames_per_scene:=200").unwrap();
         let (_, _, train) = read_sections(&params).unwrap();
         assert_eq!(train.frame_selection, FrameSelection::Interact);
-
-        let too_many = MAX_INTERACT_FRAMES_PER_SCENE + 1;
-        params
-            .set_override(&format!("train.frames_per_scene:={too_many}"))
-            .unwrap();
-        let err = read_sections(&params).unwrap_err().to_string();
-        assert!(err.contains("frame_selection: interact"), "{err}");
-        params.set_override("train.frame_selection:=all").unwrap();
-        assert!(read_sections(&params).is_ok(), "all frames may be more");
+        assert_eq!(
+            train.frames_per_scene, 200,
+            "the selector holds 5 s, not the scene"
+        );
 
         params
             .set_override("train.frame_selection:=blocked")
