@@ -188,6 +188,10 @@ fn eval_and_render_run_tiny_trained_weights() {
     let evaluated = result["frames_evaluated"].as_u64().unwrap();
     assert!(evaluated <= 3);
     assert_eq!(result["report"]["frames"], evaluated);
+    assert_eq!(
+        result["inference"]["frames"], evaluated,
+        "the model runs only on the frames the selector keeps"
+    );
 
     // Two frames of scene 1 drawn for the model beside itself as a "baseline".
     let pictures = dir.path().join("render");
