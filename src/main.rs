@@ -123,6 +123,10 @@ enum Command {
         /// Train only these variants (comma-separated names).
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
+        /// Weight of the collision term for the variants with the collision loss [default: the
+        /// base model's].
+        #[arg(long)]
+        collision_weight: Option<f32>,
         /// Train only; score nothing.
         #[arg(long)]
         no_eval: bool,
@@ -156,7 +160,7 @@ enum Command {
         /// Weights folder (`config.json` + `model.bpk`).
         #[arg(long, default_value = "weights/compact")]
         weights: PathBuf,
-        /// `test` or `test-interact` (`val` also works).
+        /// `test` or `test-interact` (`val` and `val-interact`, for choosing settings, also work).
         #[arg(long, value_parser = parse_split)]
         split: Split,
         /// Where actors count: `nuscenes` (within 50 m of the ego) or `atg4d` (ahead of it,
@@ -291,7 +295,7 @@ fn parse_region(name: &str) -> Result<EvalRegion, String> {
 
 fn parse_split(name: &str) -> Result<Split, String> {
     Split::from_name(name)
-        .ok_or_else(|| format!("`{name}` is not a split: test, test-interact, val or train"))
+        .ok_or_else(|| format!("`{name}` is not a split: test, test-interact, val, val-interact or train"))
 }
 
 fn parse_frame_selection(name: &str) -> Result<FrameSelection, String> {
@@ -525,6 +529,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             train_frames_per_scene,
             train_frames,
             only,
+            collision_weight,
             no_eval,
             interact_scenes,
             test_scenes,
@@ -545,6 +550,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     selection: train_frames,
                 },
                 only,
+                collision_weight,
                 eval: (!no_eval).then_some(eval),
                 progress: true,
             };

@@ -111,7 +111,7 @@ fn a_frozen_detector_stays_bit_identical_through_end_to_end_steps() {
             .fork(&train_device)
             .with_predictor(
                 variant.predictor(&config.predictor),
-                variant.prediction_loss(&config.prediction_loss),
+                variant.prediction_loss(&config.prediction_loss, None),
                 &train_device,
             )
             .unwrap();
@@ -166,7 +166,7 @@ fn every_variant_builds_and_trains_a_step_on_the_frozen_detector_and_loads() {
         let summary = frozen
             .train(
                 predictor.clone(),
-                variant.prediction_loss(&model.prediction_loss),
+                variant.prediction_loss(&model.prediction_loss, None),
                 &folder,
                 one_step,
             )
@@ -210,7 +210,7 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
         frozen
             .train(
                 variant.predictor(&model.predictor),
-                variant.prediction_loss(&model.prediction_loss),
+                variant.prediction_loss(&model.prediction_loss, None),
                 folder,
                 options,
             )
@@ -257,7 +257,7 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
     frozen
         .train(
             transformer.predictor(&model.predictor),
-            transformer.prediction_loss(&model.prediction_loss),
+            transformer.prediction_loss(&model.prediction_loss, None),
             &partial,
             RunOptions {
                 max_steps: Some(2),
@@ -269,6 +269,7 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
         steps: 4,
         train_data: TrainData::default(),
         only: vec![only.into()],
+        collision_weight: None,
         eval: None,
         progress: false,
     };
@@ -285,6 +286,20 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
         (runs[0].started_at, runs[0].folder.clone()),
         (4, folder.clone())
     );
+
+    // Another collision weight changes only the variants with the collision loss: this one
+    // (without it) is still finished, and the weight reaches a variant that has it.
+    let heavier = AblationOptions {
+        collision_weight: Some(4.0),
+        ..options(variant.name)
+    };
+    let runs = ablation::run(&base, &out, &heavier).unwrap().runs;
+    assert_eq!(runs[0].started_at, 4);
+    let full_collision = Variant::find("full_collision").unwrap();
+    for (v, weight) in [(variant, model.prediction_loss.collision_weight), (full_collision, 4.0)] {
+        let loss = v.prediction_loss(&model.prediction_loss, Some(4.0));
+        assert_eq!(loss.collision_weight, weight, "{}", v.name);
+    }
 
     // Other settings on a folder that holds a run are refused, not silently mixed.
     let longer = AblationOptions {
@@ -409,6 +424,7 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
         steps: 2,
         train_data: TrainData::default(),
         only: vec![only.into()],
+        collision_weight: None,
         eval: Some(eval.clone()),
         progress: false,
     };
@@ -461,6 +477,7 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
         " (0.354) |",
         "| base model (joint training) |",
         "#### TCR with true futures",
+        "collision loss weight 1)",
     ] {
         assert!(markdown.contains(needle), "{needle} not in\n{markdown}");
     }
@@ -499,6 +516,7 @@ fn variants_trained_on_another_base_with_the_same_config_are_refused() {
         steps: 2,
         train_data: TrainData::default(),
         only: vec!["single_stage".into()],
+        collision_weight: None,
         eval: None,
         progress: false,
     };

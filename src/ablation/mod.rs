@@ -341,21 +341,32 @@ impl Variant {
         }
     }
 
-    /// `template` with this variant's collision-loss switch.
-    pub fn prediction_loss(&self, template: &PredictionLossConfig) -> PredictionLossConfig {
-        template.clone().with_collision_loss(self.collision_loss)
+    /// `template` with this variant's collision-loss switch and, when the variant has the
+    /// collision loss, `collision_weight` (`None`: the template's). Variants without it keep
+    /// the template's weight, so choosing another weight retrains only those with it.
+    pub fn prediction_loss(
+        &self,
+        template: &PredictionLossConfig,
+        collision_weight: Option<f32>,
+    ) -> PredictionLossConfig {
+        let loss = template.clone().with_collision_loss(self.collision_loss);
+        match collision_weight {
+            Some(weight) if self.collision_loss => loss.with_collision_weight(weight),
+            _ => loss,
+        }
     }
 
     /// The full config this variant trains with on `base` (its detector, perception and
-    /// data) under `settings`.
+    /// data) under `settings`, with `collision_weight` as in [`Self::prediction_loss`].
     pub fn train_config(
         &self,
         base: &TrainConfig,
+        collision_weight: Option<f32>,
         settings: TrainParams,
     ) -> Result<TrainConfig, TrainError> {
         base.with_prediction_stage(
             self.predictor(&base.model.predictor),
-            self.prediction_loss(&base.model.prediction_loss),
+            self.prediction_loss(&base.model.prediction_loss, collision_weight),
             settings,
         )
     }
@@ -421,6 +432,10 @@ pub struct AblationOptions {
     pub train_data: TrainData,
     /// Run only the variants of these names (every variant when empty).
     pub only: Vec<String>,
+    /// Weight of the collision term for the variants with the collision loss (the paper gives
+    /// none; see [`Variant::prediction_loss`]); `None` keeps the base model's
+    /// `prediction_loss.collision_weight`.
+    pub collision_weight: Option<f32>,
     /// The splits variants are scored on after training; `None` trains only.
     pub eval: Option<AblationEval>,
     pub progress: bool,
@@ -432,6 +447,7 @@ impl Default for AblationOptions {
             steps: DEFAULT_STEPS,
             train_data: TrainData::default(),
             only: Vec::new(),
+            collision_weight: None,
             eval: Some(AblationEval::default()),
             progress: false,
         }
@@ -471,6 +487,9 @@ pub fn run(
             out_dir,
             &runs,
             &settings,
+            options
+                .collision_weight
+                .unwrap_or(base.config().model.prediction_loss.collision_weight),
             eval,
             options.progress,
         )?),
@@ -513,7 +532,7 @@ fn train(
     for &variant in &selected {
         let folder = out_dir.join(variant.name);
         let wanted = variant
-            .train_config(base.config(), settings.clone())
+            .train_config(base.config(), options.collision_weight, settings.clone())
             .map_err(failed(variant))?;
         let started_at = checkpoint_step(&folder).map_err(failed(variant))?;
         if let Some(step) = started_at {
@@ -583,7 +602,8 @@ fn train(
         let summary = frozen
             .train(
                 r.variant.predictor(&template.predictor),
-                r.variant.prediction_loss(&template.prediction_loss),
+                r.variant
+                    .prediction_loss(&template.prediction_loss, options.collision_weight),
                 &r.folder,
                 run_options,
             )

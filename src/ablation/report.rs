@@ -74,6 +74,8 @@ pub struct AblationResults {
     pub eval: AblationEval,
     /// The settings every variant trained with.
     pub settings: TrainParams,
+    /// The weight of the collision term in the variants with the collision loss.
+    pub collision_weight: f32,
     /// The jointly trained base model, scored like the variants.
     pub base: Scores,
     /// The finished variants with results, in [`VARIANTS`] order.
@@ -114,6 +116,7 @@ pub fn evaluate(
     out_dir: &Path,
     runs: &[VariantRun],
     settings: &TrainParams,
+    collision_weight: f32,
     eval: &AblationEval,
     progress: bool,
 ) -> Result<AblationResults, AblationError> {
@@ -177,6 +180,7 @@ pub fn evaluate(
     Ok(AblationResults {
         eval: eval.clone(),
         settings: settings.clone(),
+        collision_weight,
         base: base_scores,
         variants,
     })
@@ -420,8 +424,8 @@ impl AblationResults {
         let _ = writeln!(
             out,
             "Each variant's prediction stage trained {} steps (batch {}, learning rate {}, seed {}, \
-             warm-up {} steps, ground-truth actors for the first {} steps) on the frozen detector \
-             of the base model, on {}. Scored \
+             warm-up {} steps, ground-truth actors for the first {} steps, collision loss weight \
+             {}) on the frozen detector of the base model, on {}. Scored \
              on `{}` (scenes {}–{}, {} of {} frames kept by the interact selector) and `{}` \
              (scenes {}–{}, {} frames). Cells read `ours (paper)`; AP and TCR in %, ADE, FDE and \
              L2 in cm; `n/r`: the recall is not reached at that association IoU. The base row is \
@@ -432,6 +436,7 @@ impl AblationResults {
             s.seed,
             s.warmup_steps,
             s.ground_truth_actor_steps,
+            self.collision_weight,
             training_frames(s),
             self.eval.interact.split.name(),
             self.base.interact.seeds[0],

@@ -4,6 +4,7 @@
 //! |----------------|----------------|-------------------------------------------------|
 //! | `train`        | 0 ‥ 9 999      | every labelled frame                            |
 //! | `val`          | 10 000 ‥ 10 499 | every labelled frame                            |
+//! | `val-interact` | 10 000 ‥ 10 499 | frames picked by [`super::interact::interact_frames`] |
 //! | `test`         | 20 000 ‥ 20 499 | every labelled frame                            |
 //! | `test-interact`| 20 000 ‥ 20 499 | frames picked by [`super::interact::interact_frames`] |
 //!
@@ -17,6 +18,9 @@ use std::ops::Range;
 pub enum Split {
     Train,
     Val,
+    /// The validation scenarios, restricted to frames around blocking events: where settings
+    /// scored on test-interact are chosen.
+    ValInteract,
     Test,
     /// The test scenarios, restricted to frames around blocking events.
     TestInteract,
@@ -27,19 +31,25 @@ impl Split {
     pub fn seeds(self) -> Range<u64> {
         match self {
             Self::Train => 0..10_000,
-            Self::Val => 10_000..10_500,
+            Self::Val | Self::ValInteract => 10_000..10_500,
             Self::Test | Self::TestInteract => 20_000..20_500,
         }
     }
 
     /// Whether only the interact selector's frames count.
     pub fn interact_only(self) -> bool {
-        self == Self::TestInteract
+        matches!(self, Self::ValInteract | Self::TestInteract)
     }
 
-    /// The split named `name` (`train`, `val`, `test`, `test-interact`).
+    /// The split named `name` (`train`, `val`, `val-interact`, `test`, `test-interact`).
     pub fn from_name(name: &str) -> Option<Self> {
-        [Self::Train, Self::Val, Self::Test, Self::TestInteract]
+        [
+            Self::Train,
+            Self::Val,
+            Self::ValInteract,
+            Self::Test,
+            Self::TestInteract,
+        ]
             .into_iter()
             .find(|split| split.name() == name)
     }
@@ -49,6 +59,7 @@ impl Split {
         match self {
             Self::Train => "train",
             Self::Val => "val",
+            Self::ValInteract => "val-interact",
             Self::Test => "test",
             Self::TestInteract => "test-interact",
         }
@@ -68,8 +79,10 @@ mod tests {
         );
         assert!(t.end <= v.start && v.end <= s.start);
         assert_eq!(Split::TestInteract.seeds(), s);
+        assert_eq!(Split::ValInteract.seeds(), v);
         assert!(Split::TestInteract.interact_only() && !Split::Test.interact_only());
-        for name in ["train", "val", "test", "test-interact"] {
+        assert!(Split::ValInteract.interact_only() && !Split::Val.interact_only());
+        for name in ["train", "val", "val-interact", "test", "test-interact"] {
             assert_eq!(Split::from_name(name).map(Split::name), Some(name));
         }
         assert_eq!(Split::from_name("testing"), None);
