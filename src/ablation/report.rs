@@ -475,8 +475,9 @@ impl AblationResults {
             "#### TCR with true futures (our diagnostic, not the paper's)\n\n\
              TCR at 90 % recall (association IoU 0.1, collision IoU 0.05) with each model's \
              predicted futures, and with every kept true positive moved along its label's true \
-             future instead: what is left comes from the detections themselves, so it is the \
-             lowest TCR any prediction stage could reach on them.\n"
+             future instead: what is left comes from the detections themselves (the rate of \
+             perfect futures on these boxes, not a bound: a stage can steer boxes that are too \
+             long or misplaced clear of each other, below it).\n"
         );
         out.push_str(&self.table(
             &true_future_columns(),

@@ -13,7 +13,9 @@
 //! Beside each TCR goes the same rate with every kept true positive moved along its label's
 //! true future (our diagnostic, not the paper's): the collisions that remain come from the
 //! detections themselves (false and ignored ones, boxes too long or too wide for the gaps
-//! between vehicles), so it is the lowest TCR any prediction stage could reach on them.
+//! between vehicles): what perfect futures would score on these boxes. It is not a lower
+//! bound — predicted futures can keep boxes apart that their true paths, with the detection's
+//! size and position errors, would overlap.
 
 use super::collision::colliding_actors;
 use super::matching::{tie_group_ends, Outcome, RankedDetection, RankedFrame};
