@@ -19,6 +19,7 @@ $itx eval --split test --scenes 2 --frames-per-scene 4 --json docs/eval_test_sma
 if [ "${1:-}" = "--ablate" ]; then
     # Four times the default steps on twice the base model's training scenes: about 70 min on
     # two cores (estimated from its measured parts); an interrupted run resumes from the
-    # variants' checkpoints.
-    $itx ablate --steps 12000 --train-scenes 1000 --out ablation --results docs/results.md
+    # variants' checkpoints. The collision weight was chosen on val-interact (docs/results.md).
+    $itx ablate --steps 12000 --train-scenes 1000 --collision-weight 64 --out ablation \
+        --results docs/results.md
 fi
