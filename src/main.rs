@@ -96,6 +96,11 @@ enum Command {
         /// schedule, instead of a seeded init.
         #[arg(long, conflicts_with = "resume")]
         init_weights: Option<PathBuf>,
+        /// Train only the prediction stage, from the weights of `--init-weights` (or, with
+        /// `--resume`, `--out`), on their detector frozen and run once over the training
+        /// frames; `--params` must describe the same model apart from `model.collision_weight`.
+        #[arg(long)]
+        freeze_detector: bool,
     },
     /// Train the paper's ablation variants (Tables III, IV) on a trained model's frozen
     /// detector, each into `OUT/<name>/`; finished variants are skipped, partial ones resumed.
@@ -294,8 +299,9 @@ fn parse_region(name: &str) -> Result<EvalRegion, String> {
 }
 
 fn parse_split(name: &str) -> Result<Split, String> {
-    Split::from_name(name)
-        .ok_or_else(|| format!("`{name}` is not a split: test, test-interact, val, val-interact or train"))
+    Split::from_name(name).ok_or_else(|| {
+        format!("`{name}` is not a split: test, test-interact, val, val-interact or train")
+    })
 }
 
 fn parse_frame_selection(name: &str) -> Result<FrameSelection, String> {
@@ -499,6 +505,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             steps,
             resume,
             init_weights,
+            freeze_detector,
         } => {
             let mut config = TrainConfig::from_file(&params)?;
             if let Some(steps) = steps {
@@ -509,11 +516,21 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 progress: true,
                 max_steps: None,
             };
-            let summary = match init_weights {
-                Some(weights) => {
-                    train::run_from_weights(&config, &default_device(), &out, &weights, options)?
+            let device = default_device();
+            let summary = match (init_weights, freeze_detector) {
+                (Some(weights), true) => {
+                    train::fine_tune_prediction(&config, &device, &out, &weights, options)?
                 }
-                None => train::run(&config, &default_device(), &out, options)?,
+                (None, true) if resume => {
+                    train::fine_tune_prediction(&config, &device, &out, &out, options)?
+                }
+                (None, true) => {
+                    return Err("--freeze-detector needs --init-weights or --resume".into())
+                }
+                (Some(weights), false) => {
+                    train::run_from_weights(&config, &device, &out, &weights, options)?
+                }
+                (None, false) => train::run(&config, &device, &out, options)?,
             };
             println!(
                 "trained to step {}; weights in {}",

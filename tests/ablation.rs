@@ -199,6 +199,98 @@ fn every_variant_builds_and_trains_a_step_on_the_frozen_detector_and_loads() {
 }
 
 #[test]
+fn fine_tuning_starts_from_the_base_prediction_stage_under_the_new_loss_and_keeps_the_detector() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = trained_base(&dir.path().join("base"));
+    let settings = frozen_settings(&base, 2);
+    let frozen = FrozenDetector::new(&base, settings.clone()).unwrap();
+    let loss = base
+        .config()
+        .model
+        .prediction_loss
+        .clone()
+        .with_collision_weight(64.0);
+    let out = dir.path().join("fine_tuned");
+    let summary = frozen
+        .fine_tune(loss.clone(), &out, RunOptions::default())
+        .unwrap();
+    assert_eq!(summary.steps.len(), 2);
+
+    // Step 0 (ground-truth actors) sees both training frames with the base's own weights:
+    // its loss is the base net's prediction loss on them under the weight of 64.
+    let config = TrainConfig::new(
+        base.config().model.clone(),
+        base.config().perception.clone(),
+        settings,
+    );
+    let seeds = Split::Train.seeds().start..Split::Train.seeds().start + 2;
+    let frames = ExampleBuilder::new(config.perception.clone())
+        .unwrap()
+        .examples(&config.scene_template(1), seeds, 1, FrameSelection::All)
+        .unwrap();
+    let refs: Vec<&Example> = frames.iter().collect();
+    let batch = stack(&refs, base.net().input_shape(), &Device::flex()).unwrap();
+    let loss_of = |net: InteractionTransformerNet| {
+        net.forward_train(batch.bev.clone(), &batch.labels, ActorSource::GroundTruth)
+            .unwrap()
+            .prediction
+            .total
+            .into_scalar::<f32>()
+    };
+    let expected = loss_of(base.net().clone().with_prediction_loss(loss).unwrap());
+    let first = summary.steps[0].prediction;
+    assert!(
+        (first - expected).abs() <= 1e-4 * expected.abs(),
+        "first step {first}, the base's loss {expected}"
+    );
+    assert_ne!(
+        expected,
+        loss_of(base.net().clone()),
+        "the weight of 64 changes the loss on these frames"
+    );
+
+    let tuned = TrainedModel::load(&out, &Device::flex()).unwrap();
+    assert_eq!(tuned.config().model.prediction_loss.collision_weight, 64.0);
+    assert_eq!(
+        format!("{:?}", tuned.config().model.predictor),
+        format!("{:?}", base.config().model.predictor)
+    );
+    let example = example();
+    assert_eq!(
+        detector_bits(tuned.net(), &example),
+        detector_bits(base.net(), &example)
+    );
+    assert_ne!(
+        loss_of(tuned.net().clone()),
+        loss_of(base.net().clone()),
+        "the prediction stage trained"
+    );
+}
+
+#[test]
+fn fine_tuning_refuses_parameters_of_another_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let base_dir = dir.path().join("base");
+    let base = trained_base(&base_dir);
+    let mut config = base.config().clone();
+    config.train = frozen_settings(&base, 2);
+    config.model.prediction_loss.collision_weight = 64.0;
+    config.model.prediction_weight *= 2.0;
+    let refused = train::fine_tune_prediction(
+        &config,
+        &Device::flex(),
+        &dir.path().join("out"),
+        &base_dir,
+        RunOptions::default(),
+    );
+    assert!(
+        matches!(&refused, Err(train::TrainError::Mismatch(m)) if m.contains("another model")),
+        "{refused:?}"
+    );
+    assert!(!dir.path().join("out").exists());
+}
+
+#[test]
 fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skipped() {
     let dir = tempfile::tempdir().unwrap();
     let base = trained_base(&dir.path().join("base"));
@@ -296,10 +388,26 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
     let runs = ablation::run(&base, &out, &heavier).unwrap().runs;
     assert_eq!(runs[0].started_at, 4);
     let full_collision = Variant::find("full_collision").unwrap();
-    for (v, weight) in [(variant, model.prediction_loss.collision_weight), (full_collision, 4.0)] {
+    for (v, weight) in [
+        (variant, model.prediction_loss.collision_weight),
+        (full_collision, 4.0),
+    ] {
         let loss = v.prediction_loss(&model.prediction_loss, Some(4.0));
         assert_eq!(loss.collision_weight, weight, "{}", v.name);
     }
+    // Nor does a base trained with another weight retrain a variant without the loss: it
+    // saves the default weight of the term it does not have.
+    let heavy_base = model.prediction_loss.clone().with_collision_weight(64.0);
+    assert_eq!(
+        variant.prediction_loss(&heavy_base, None).collision_weight,
+        model.prediction_loss.collision_weight
+    );
+    assert_eq!(
+        full_collision
+            .prediction_loss(&heavy_base, None)
+            .collision_weight,
+        64.0
+    );
 
     // Other settings on a folder that holds a run are refused, not silently mixed.
     let longer = AblationOptions {

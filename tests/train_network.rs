@@ -423,6 +423,16 @@ fn shipped_parameter_files_give_train_configs_and_unknown_keys_are_named() {
     params.set_override("model.box_weight:=-1.0").unwrap();
     let err = TrainConfig::from_params(&params).unwrap_err().to_string();
     assert!(err.contains("box") && err.contains("-1"), "{err}");
+    let mut params = interaction_transformer::config::RosParams::default();
+    params
+        .set_override("model.collision_weight:=-64.0")
+        .unwrap();
+    let err = TrainConfig::from_params(&params).unwrap_err().to_string();
+    assert!(err.contains("collision") && err.contains("-64"), "{err}");
+    let mut params = interaction_transformer::config::RosParams::default();
+    params.set_override("model.collision_weight:=64.0").unwrap();
+    let config = TrainConfig::from_params(&params).unwrap();
+    assert_eq!(config.model.prediction_loss.collision_weight, 64.0);
 }
 
 #[test]

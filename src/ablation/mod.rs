@@ -23,7 +23,7 @@ use crate::model::prediction::{
 };
 use crate::sim::interact::FrameSelection;
 use crate::train::{
-    checkpoint_step, FrozenDetector, RunOptions, TrainConfig, TrainError, TrainParams,
+    checkpoint_step, same_json, FrozenDetector, RunOptions, TrainConfig, TrainError, TrainParams,
 };
 pub use report::{AblationEval, AblationResults};
 
@@ -342,8 +342,9 @@ impl Variant {
     }
 
     /// `template` with this variant's collision-loss switch and, when the variant has the
-    /// collision loss, `collision_weight` (`None`: the template's). Variants without it keep
-    /// the template's weight, so choosing another weight retrains only those with it.
+    /// collision loss, `collision_weight` (`None`: the template's). Variants without it get
+    /// the default weight, so neither another weight nor a base trained with one retrains
+    /// them.
     pub fn prediction_loss(
         &self,
         template: &PredictionLossConfig,
@@ -352,7 +353,10 @@ impl Variant {
         let loss = template.clone().with_collision_loss(self.collision_loss);
         match collision_weight {
             Some(weight) if self.collision_loss => loss.with_collision_weight(weight),
-            _ => loss,
+            _ if self.collision_loss => loss,
+            // The weight of a term the variant does not have: the default, so that variants
+            // without the collision loss do not depend on the base's weight either.
+            _ => loss.with_collision_weight(PredictionLossConfig::new().collision_weight),
         }
     }
 
@@ -619,12 +623,4 @@ fn train(
         }
     }
     Ok(runs)
-}
-
-/// Configs compared as the JSON they are saved as (f32 fields round-trip exactly).
-fn same_json(a: &TrainConfig, b: &TrainConfig) -> bool {
-    matches!(
-        (serde_json::to_value(a), serde_json::to_value(b)),
-        (Ok(a), Ok(b)) if a == b
-    )
 }

@@ -120,6 +120,13 @@ impl ModelConfig {
                 "detection loss weights (classification, box, flip) {weights:?} must be finite and ≥ 0"
             ));
         }
+        let loss = &self.prediction_loss;
+        let weights = [loss.heading_weight, loss.flip_weight, loss.collision_weight];
+        if !weights.iter().all(|w| w.is_finite() && *w >= 0.0) {
+            return bad(format!(
+                "prediction loss weights (heading, flip, collision) {weights:?} must be finite and ≥ 0"
+            ));
+        }
         if self.max_actors_per_sample == 0 || self.max_actors_per_sample > 512 {
             return bad(format!(
                 "max_actors_per_sample = {} outside 1..=512",
@@ -335,6 +342,20 @@ impl InteractionTransformerNet {
             predictor: config.predictor.init(device)?,
             config,
         })
+    }
+
+    /// The same net, detector and prediction stage, trained from now on under
+    /// `prediction_loss` (fine-tuning a prediction stage with another collision weight).
+    pub fn with_prediction_loss(
+        self,
+        prediction_loss: PredictionLossConfig,
+    ) -> Result<Self, NetError> {
+        let config = ModelConfig {
+            prediction_loss,
+            ..self.config
+        };
+        config.validate()?;
+        Ok(Self { config, ..self })
     }
 
     /// The same net with the detector frozen: no gradient reaches its weights and its batch

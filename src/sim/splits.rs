@@ -50,8 +50,8 @@ impl Split {
             Self::Test,
             Self::TestInteract,
         ]
-            .into_iter()
-            .find(|split| split.name() == name)
+        .into_iter()
+        .find(|split| split.name() == name)
     }
 
     /// The split's name on the command line.

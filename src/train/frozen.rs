@@ -145,11 +145,6 @@ impl<'a> FrozenDetector<'a> {
         out_dir: &Path,
         options: RunOptions,
     ) -> Result<TrainSummary, TrainError> {
-        let saved = self.base.config().with_prediction_stage(
-            predictor.clone(),
-            prediction_loss.clone(),
-            self.settings.clone(),
-        )?;
         let train_device = self.base.device().clone().autodiff();
         let model = try_init_seeded(&train_device, self.settings.seed, || {
             self.base.net().clone().fork(&train_device).with_predictor(
@@ -157,8 +152,46 @@ impl<'a> FrozenDetector<'a> {
                 prediction_loss,
                 &train_device,
             )
-        })?
-        .freeze_detector();
+        })?;
+        self.train_net(model, out_dir, options)
+    }
+
+    /// Trains the base model's own prediction stage further, under `prediction_loss`, on the
+    /// frozen detector into `out_dir`: a late training stage that leaves the detector (and so
+    /// the detections and AP) exactly as they were.
+    pub fn fine_tune(
+        &self,
+        prediction_loss: PredictionLossConfig,
+        out_dir: &Path,
+        options: RunOptions,
+    ) -> Result<TrainSummary, TrainError> {
+        let train_device = self.base.device().clone().autodiff();
+        let model = self
+            .base
+            .net()
+            .clone()
+            .fork(&train_device)
+            // Weights loaded for inference track no gradient; this restores their training
+            // state on the autodiff device (the detector is frozen again below).
+            .train()
+            .with_prediction_loss(prediction_loss)?;
+        self.train_net(model, out_dir, options)
+    }
+
+    /// Trains `model`'s prediction stage with its detector frozen; the saved config is the
+    /// base's with `model`'s prediction stage and the shared settings.
+    fn train_net(
+        &self,
+        model: InteractionTransformerNet,
+        out_dir: &Path,
+        options: RunOptions,
+    ) -> Result<TrainSummary, TrainError> {
+        let saved = self.base.config().with_prediction_stage(
+            model.config().predictor.clone(),
+            model.config().prediction_loss.clone(),
+            self.settings.clone(),
+        )?;
+        let model = model.freeze_detector();
         train_loop(model, self, &saved, self.base.device(), out_dir, options)
     }
 

@@ -30,6 +30,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
+use crate::inference::TrainedModel;
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::try_init_seeded;
@@ -193,6 +194,47 @@ pub fn run_from_weights(
     options: RunOptions,
 ) -> Result<TrainSummary, TrainError> {
     train_whole_network(config, device, out_dir, Some(weights_dir), options)
+}
+
+/// Trains only the prediction stage of the model in `weights_dir` on its frozen detector
+/// ([`FrozenDetector::fine_tune`]), from that stage's own weights, with `config.train`'s data
+/// and schedule and under `config.model.prediction_loss`. `config` must otherwise describe
+/// the model in `weights_dir`. A resumed run starts from `out_dir`'s checkpoint, whose
+/// detector is the same.
+pub fn fine_tune_prediction(
+    config: &TrainConfig,
+    device: &Device,
+    out_dir: &Path,
+    weights_dir: &Path,
+    options: RunOptions,
+) -> Result<TrainSummary, TrainError> {
+    let weights = if options.resume { out_dir } else { weights_dir };
+    let base = TrainedModel::load(weights, device)
+        .map_err(|e| checkpoint_error(weights, e.to_string()))?;
+    let expected = base.config().with_prediction_stage(
+        base.config().model.predictor.clone(),
+        config.model.prediction_loss.clone(),
+        config.train.clone(),
+    )?;
+    if !same_json(&expected.model, &config.model)
+        || !same_json(&expected.perception, &config.perception)
+    {
+        return Err(TrainError::Mismatch(format!(
+            "{}: the parameters describe another model or input than these weights (only \
+             model.collision_weight and the train section may differ)",
+            weights.display()
+        )));
+    }
+    let frozen = FrozenDetector::new(&base, config.train.clone())?;
+    frozen.fine_tune(config.model.prediction_loss.clone(), out_dir, options)
+}
+
+/// Two configs compared as the JSON they are saved as (f32 fields round-trip exactly).
+pub(crate) fn same_json<T: Serialize>(a: &T, b: &T) -> bool {
+    matches!(
+        (serde_json::to_value(a), serde_json::to_value(b)),
+        (Ok(a), Ok(b)) if a == b
+    )
 }
 
 fn train_whole_network(

@@ -28,6 +28,9 @@ pub struct ModelParams {
     /// Weight of the ℓ2 box regression in L_detect (paper §III-E: "the weighted sum of three
     /// losses"); classification and the orientation flip keep weight 1.
     pub box_weight: f32,
+    /// Weight of the collision term of the prediction loss (§III-E gives none; the committed
+    /// model's last stage uses the one chosen on val-interact, `docs/results.md`).
+    pub collision_weight: f32,
     pub max_actors_per_sample: usize,
 }
 
@@ -37,6 +40,7 @@ impl Default for ModelParams {
             preset: ModelPreset::Compact,
             prediction_weight: 1.0,
             box_weight: 1.0,
+            collision_weight: 1.0,
             max_actors_per_sample: 128,
         }
     }
@@ -51,6 +55,7 @@ impl ModelParams {
             ModelPreset::Paper => ModelConfig::paper(bev),
         };
         config.detector.loss.box_weight = self.box_weight;
+        config.prediction_loss.collision_weight = self.collision_weight;
         config
             .with_prediction_weight(self.prediction_weight)
             .with_max_actors_per_sample(self.max_actors_per_sample)
