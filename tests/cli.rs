@@ -82,6 +82,16 @@ fn bad_arguments_and_missing_bags_fail_with_a_message() {
         "Cargo.toml",
     ]);
     assert!(!bad_params.status.success());
+    let out = tempfile::tempdir().unwrap();
+    let no_weights = itx(&[
+        "train",
+        "--freeze-detector",
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(!no_weights.status.success());
+    let err = String::from_utf8_lossy(&no_weights.stderr);
+    assert!(err.contains("--init-weights or --resume"), "{err}");
 }
 
 #[test]
