@@ -1,6 +1,7 @@
-//! Training a new prediction stage on a frozen, already trained detector: the budget-fair
+//! Training a prediction stage on a frozen, already trained detector: the budget-fair
 //! protocol of the ablations (train the detector once, then every predictor variant from
-//! scratch on it, same data, seed and steps).
+//! scratch on it, same data, seed and steps), and late stages that train a model's own
+//! prediction stage further without touching its detector ([`FrozenDetector::fine_tune`]).
 //!
 //! The detector runs once per example, in inference mode, and its feature map and decoded
 //! detections are cached; each step then trains only the predictor on them, so the loop pays
