@@ -20,6 +20,7 @@ if [ "${1:-}" = "--ablate" ]; then
     # Four times the default steps on twice the base model's training scenes: about 70 min on
     # two cores (estimated from its measured parts); an interrupted run resumes from the
     # variants' checkpoints. The collision weight was chosen on val-interact (docs/results.md).
-    $itx ablate --steps 12000 --train-scenes 1000 --collision-weight 64 --out ablation \
+    $itx ablate --steps 12000 --train-scenes 1000 --collision-weight 64 \
+        --learning-rate 0.001 --out ablation \
         --results docs/results.md
 fi

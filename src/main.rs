@@ -132,6 +132,9 @@ enum Command {
         /// base model's].
         #[arg(long)]
         collision_weight: Option<f32>,
+        /// Peak learning rate of every variant [default: the base model's last stage's].
+        #[arg(long)]
+        learning_rate: Option<f64>,
         /// Train only; score nothing.
         #[arg(long)]
         no_eval: bool,
@@ -547,6 +550,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             train_frames,
             only,
             collision_weight,
+            learning_rate,
             no_eval,
             interact_scenes,
             test_scenes,
@@ -565,6 +569,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     scenes: train_scenes,
                     frames_per_scene: train_frames_per_scene,
                     selection: train_frames,
+                    learning_rate,
                 },
                 only,
                 collision_weight,

@@ -427,7 +427,20 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
             selection: Some(FrameSelection::Interact),
             ..TrainData::default()
         },
+        TrainData {
+            learning_rate: Some(base.config().train.learning_rate / 3.0),
+            ..TrainData::default()
+        },
     ];
+    // The base's own learning rate, given explicitly, is the same run.
+    let same_rate = AblationOptions {
+        train_data: TrainData {
+            learning_rate: Some(base.config().train.learning_rate),
+            ..TrainData::default()
+        },
+        ..options(variant.name)
+    };
+    assert_eq!(ablation::run(&base, &out, &same_rate).unwrap().runs[0].started_at, 4);
     for train_data in other_data {
         let other = AblationOptions {
             train_data,

@@ -376,8 +376,8 @@ impl Variant {
     }
 }
 
-/// What every variant trains on where it differs from the base model's data; `None` keeps the
-/// base model's value.
+/// What every variant trains on, and at what peak learning rate, where it differs from the
+/// base model's training; `None` keeps the base model's value.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TrainData {
     /// Training scenes (`train.train_scenes`).
@@ -386,10 +386,13 @@ pub struct TrainData {
     pub frames_per_scene: Option<usize>,
     /// Which of a training scene's frames are used (`train.frame_selection`).
     pub selection: Option<FrameSelection>,
+    /// Peak learning rate (`train.learning_rate`): a base whose last stage ran at a lower one
+    /// would otherwise hand it to variants trained from scratch.
+    pub learning_rate: Option<f64>,
 }
 
 /// The settings every variant shares: `base`'s (seed, batch, learning rate) with `steps` steps
-/// on `data`, and its warm-up and ground-truth-actor phases scaled by the same factor as the
+/// on `data` (and its learning rate, if set), and its warm-up and ground-truth-actor phases scaled by the same factor as the
 /// steps, so the schedule keeps its shape.
 pub fn settings(base: &TrainParams, steps: usize, data: TrainData) -> TrainParams {
     let scale = |n: usize| (n as u128 * steps as u128 / base.steps.max(1) as u128) as usize;
@@ -400,6 +403,7 @@ pub fn settings(base: &TrainParams, steps: usize, data: TrainData) -> TrainParam
         train_scenes: data.scenes.unwrap_or(base.train_scenes),
         frames_per_scene: data.frames_per_scene.unwrap_or(base.frames_per_scene),
         frame_selection: data.selection.unwrap_or(base.frame_selection),
+        learning_rate: data.learning_rate.unwrap_or(base.learning_rate),
         ..base.clone()
     }
 }
