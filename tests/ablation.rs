@@ -440,7 +440,10 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
         },
         ..options(variant.name)
     };
-    assert_eq!(ablation::run(&base, &out, &same_rate).unwrap().runs[0].started_at, 4);
+    assert_eq!(
+        ablation::run(&base, &out, &same_rate).unwrap().runs[0].started_at,
+        4
+    );
     for train_data in other_data {
         let other = AblationOptions {
             train_data,
