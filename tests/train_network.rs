@@ -396,9 +396,15 @@ fn the_benchmark_times_every_stage_of_two_frames() {
 fn shipped_parameter_files_give_train_configs_and_unknown_keys_are_named() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("params");
     let compact = TrainConfig::from_file(&root.join("compact.param.yaml")).unwrap();
-    // The later stages load the first's weights, so they build the same model; only the
-    // third weights the box regression differently.
-    for (stage, box_weight) in [("compact_finetune", 1.0), ("compact_stage3", 3.0)] {
+    // The later stages load the first's weights, so they build the same model; from the third
+    // on they weight the box regression differently.
+    for (stage, box_weight) in [
+        ("compact_finetune", 1.0),
+        ("compact_stage3", 3.0),
+        ("compact_stage4", 3.0),
+        ("compact_stage5", 3.0),
+        ("compact_stage6", 3.0),
+    ] {
         let mut later = TrainConfig::from_file(&root.join(format!("{stage}.param.yaml"))).unwrap();
         assert_eq!(later.model.detector.loss.box_weight, box_weight, "{stage}");
         later.model.detector.loss.box_weight = compact.model.detector.loss.box_weight;
