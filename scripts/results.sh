@@ -20,8 +20,9 @@ if [ "${1:-}" = "--ablate" ]; then
     # Four times the default steps on about the base model's training scenes: about 50 min on
     # two cores (measured on the committed detector: 18 caching, 27 training, 5 scoring); an
     # interrupted run resumes from the variants' checkpoints. The collision weight was chosen
-    # on val-interact, the learning rate is the earlier stages' peak (docs/results.md).
-    $itx ablate --steps 12000 --train-scenes 1000 --collision-weight 64 \
+    # on val-interact for the committed detector, the learning rate is the earlier stages' peak
+    # (docs/results.md).
+    $itx ablate --steps 12000 --train-scenes 1000 --collision-weight 256 \
         --learning-rate 0.001 --out ablation \
         --results docs/results.md
 fi
