@@ -1,14 +1,15 @@
 # Deployment parameters of the interaction_transformer node (ROS 2 parameter file).
-#   itx node --ros-args --params-file params/node.yaml -r ~/input/pointcloud:=/lidar/top
-# The model-tied BEV and sweep settings live in the file `perception_params` names, next to
-# the weights they were trained with. Any key can be overridden with `-p node.KEY:=VALUE`.
+#   itx node --ros-args --params-file params/node.yaml -r '~/input/pointcloud:=/lidar/top'
+# The model-tied BEV and sweep settings come with the weights (their config.json). Any key can
+# be overridden with `-p node.KEY:=VALUE`.
 /**:
   ros__parameters:
     node:
       # Model weights (`config.json` beside them); without the file the node runs the front end only (no ~/output/*).
       weights: weights/compact/model.bpk
-      # `bev` and `sweeps` sections matching the weights.
-      perception_params: params/compact.param.yaml
+      # Optional: a parameter file with `bev` and `sweeps` sections, which must match the
+      # weights (without weights it configures the front end alone). Unset: the weights' own.
+      # perception_params: params/compact.param.yaml
       # Camera names: each subscribes ~/input/camera/<name>/image (or image/compressed)
       # and ~/input/camera/<name>/camera_info. Empty: LiDAR only.
       cameras: []

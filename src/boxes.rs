@@ -1,8 +1,18 @@
 //! Oriented boxes in the BEV plane and their overlap, the geometry shared by oriented NMS,
-//! detection–ground-truth association and the metrics (paper §III-B, §III-E, §IV).
+//! detection–ground-truth association and the metrics (paper §III-B, §III-E, §IV), and the
+//! vehicle classes a box is labelled with.
 
 use parry2d::math::Vector;
 use parry2d::transformation::{convex_hull, convex_polygons_intersection_points};
+
+/// Vehicle classes (the simulator's and nuScenes' vehicle labels).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VehicleClass {
+    Car,
+    Van,
+    Truck,
+    Bus,
+}
 
 /// A box on the ground plane: centre [m], size [m] and heading [rad] (counter-clockwise from
 /// +x, the direction of `length_m`), in whatever frame its user names.
@@ -16,6 +26,16 @@ pub struct BevBox {
 }
 
 impl BevBox {
+    pub const fn new(x_m: f32, y_m: f32, length_m: f32, width_m: f32, yaw_rad: f32) -> Self {
+        Self {
+            x_m,
+            y_m,
+            length_m,
+            width_m,
+            yaw_rad,
+        }
+    }
+
     /// The four corners, counter-clockwise.
     pub fn corners(&self) -> [[f32; 2]; 4] {
         let (s, c) = self.yaw_rad.sin_cos();
@@ -83,27 +103,17 @@ mod tests {
     use super::*;
     use std::f32::consts::FRAC_PI_4;
 
-    fn bx(x_m: f32, y_m: f32, length_m: f32, width_m: f32, yaw_rad: f32) -> BevBox {
-        BevBox {
-            x_m,
-            y_m,
-            length_m,
-            width_m,
-            yaw_rad,
-        }
-    }
-
     #[test]
     fn identical_boxes_have_iou_one_and_disjoint_zero() {
-        let a = bx(1.0, 2.0, 4.0, 2.0, 0.3);
+        let a = BevBox::new(1.0, 2.0, 4.0, 2.0, 0.3);
         assert!((a.iou(&a) - 1.0).abs() < 1e-5);
-        assert_eq!(a.iou(&bx(20.0, 2.0, 4.0, 2.0, 0.3)), 0.0);
+        assert_eq!(a.iou(&BevBox::new(20.0, 2.0, 4.0, 2.0, 0.3)), 0.0);
     }
 
     #[test]
     fn half_shifted_boxes_overlap_by_a_third() {
         // 4 × 2 boxes shifted by 2 m along their length: overlap 4 m², union 12 m².
-        let iou = bx(0.0, 0.0, 4.0, 2.0, 0.0).iou(&bx(2.0, 0.0, 4.0, 2.0, 0.0));
+        let iou = BevBox::new(0.0, 0.0, 4.0, 2.0, 0.0).iou(&BevBox::new(2.0, 0.0, 4.0, 2.0, 0.0));
         assert!((iou - 1.0 / 3.0).abs() < 1e-5, "{iou}");
     }
 
@@ -111,8 +121,8 @@ mod tests {
     fn a_square_rotated_45_degrees_over_itself() {
         // Unit-area squares at the same centre, one rotated 45°: the overlap is the regular
         // octagon of area 2(√2 − 1) ≈ 0.8284.
-        let a = bx(0.0, 0.0, 1.0, 1.0, 0.0);
-        let b = bx(0.0, 0.0, 1.0, 1.0, FRAC_PI_4);
+        let a = BevBox::new(0.0, 0.0, 1.0, 1.0, 0.0);
+        let b = BevBox::new(0.0, 0.0, 1.0, 1.0, FRAC_PI_4);
         let expected = 2.0 * (2f32.sqrt() - 1.0);
         assert!((a.intersection_area_m2(&b) - expected).abs() < 1e-4);
         assert!((a.iou(&b) - expected / (2.0 - expected)).abs() < 1e-4);
@@ -120,37 +130,40 @@ mod tests {
 
     #[test]
     fn nested_and_edge_sharing_boxes() {
-        let big = bx(0.0, 0.0, 4.0, 4.0, 0.0);
-        let small = bx(0.5, 0.5, 2.0, 1.0, 0.7);
+        let big = BevBox::new(0.0, 0.0, 4.0, 4.0, 0.0);
+        let small = BevBox::new(0.5, 0.5, 2.0, 1.0, 0.7);
         assert!((big.iou(&small) - 2.0 / 16.0).abs() < 1e-5);
         assert!(
-            big.iou(&bx(4.0, 0.0, 4.0, 4.0, 0.0)) < 1e-6,
+            big.iou(&BevBox::new(4.0, 0.0, 4.0, 4.0, 0.0)) < 1e-6,
             "sharing an edge is no overlap"
         );
     }
 
     #[test]
     fn coincident_and_collinear_edges_are_handled() {
-        let a = bx(3.3, 4.6, 4.0, 2.0, 0.5);
+        let a = BevBox::new(3.3, 4.6, 4.0, 2.0, 0.5);
         assert!((a.iou(&a) - 1.0).abs() < 1e-5);
-        assert!((a.iou(&bx(3.3 + 1e-6, 4.6, 4.0, 2.0, 0.5)) - 1.0).abs() < 1e-4);
+        assert!((a.iou(&BevBox::new(3.3 + 1e-6, 4.6, 4.0, 2.0, 0.5)) - 1.0).abs() < 1e-4);
         // Long sides on the same lines, overlapping 0.2 m × 2 m: 0.4 / (8 + 8 − 0.4).
-        let iou = bx(0.0, 0.0, 4.0, 2.0, 0.0).iou(&bx(3.8, 0.0, 4.0, 2.0, 0.0));
+        let iou = BevBox::new(0.0, 0.0, 4.0, 2.0, 0.0).iou(&BevBox::new(3.8, 0.0, 4.0, 2.0, 0.0));
         assert!((iou - 0.4 / 15.6).abs() < 1e-4, "{iou}");
     }
 
     #[test]
     fn degenerate_and_nan_boxes_give_zero() {
-        let a = bx(0.0, 0.0, 4.0, 2.0, 0.0);
-        assert_eq!(a.iou(&bx(0.0, 0.0, 0.0, 0.0, 0.0)), 0.0);
-        assert_eq!(a.iou(&bx(f32::NAN, 0.0, 4.0, 2.0, 0.0)), 0.0);
+        let a = BevBox::new(0.0, 0.0, 4.0, 2.0, 0.0);
+        assert_eq!(a.iou(&BevBox::new(0.0, 0.0, 0.0, 0.0, 0.0)), 0.0);
+        assert_eq!(a.iou(&BevBox::new(f32::NAN, 0.0, 4.0, 2.0, 0.0)), 0.0);
     }
 
     #[test]
     fn disjoint_boxes_within_reach_give_zero() {
         // Circumscribed circles overlap (centres 4.2 m apart, reach 4.47 m), polygons do not.
-        let a = bx(0.0, 0.0, 4.0, 2.0, 0.0);
-        assert_eq!(a.iou(&bx(4.2, 0.0, 4.0, 2.0, 0.0)), 0.0);
-        assert_eq!(a.intersection_area_m2(&bx(0.0, 2.3, 4.0, 2.0, 0.0)), 0.0);
+        let a = BevBox::new(0.0, 0.0, 4.0, 2.0, 0.0);
+        assert_eq!(a.iou(&BevBox::new(4.2, 0.0, 4.0, 2.0, 0.0)), 0.0);
+        assert_eq!(
+            a.intersection_area_m2(&BevBox::new(0.0, 2.3, 4.0, 2.0, 0.0)),
+            0.0
+        );
     }
 }

@@ -12,6 +12,7 @@ use serde_yaml_ng::{Mapping, Value};
 use thiserror::Error;
 
 use crate::bev::{voxelizer::InvalidConfig, VoxelizerConfig};
+use crate::files::{self, FileError};
 use crate::sweeps::SweepConfig;
 
 /// Largest parameter file read [bytes].
@@ -20,15 +21,8 @@ const MAX_PARAMS_FILE_BYTES: u64 = 1 << 20;
 /// Errors reading or checking parameters.
 #[derive(Debug, Error)]
 pub enum ConfigError {
-    #[error("cannot read parameter file {path}: {source}")]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error(
-        "parameter file {path} is {size} bytes, more than the {MAX_PARAMS_FILE_BYTES} allowed"
-    )]
-    TooLarge { path: PathBuf, size: u64 },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("parameter file {path} is not valid YAML: {source}")]
     Yaml {
         path: PathBuf,
@@ -51,18 +45,7 @@ pub struct RosParams {
 impl RosParams {
     /// Reads the sections of `path` that apply to `node_name` (`/**` first, then the node's own).
     pub fn from_file(path: &Path, node_name: &str) -> Result<Self, ConfigError> {
-        let read_error = |source| ConfigError::Read {
-            path: path.to_owned(),
-            source,
-        };
-        let size = std::fs::metadata(path).map_err(read_error)?.len();
-        if size > MAX_PARAMS_FILE_BYTES {
-            return Err(ConfigError::TooLarge {
-                path: path.to_owned(),
-                size,
-            });
-        }
-        let text = std::fs::read_to_string(path).map_err(read_error)?;
+        let text = files::read_text(path, MAX_PARAMS_FILE_BYTES, "parameter file")?;
         let root: Value = serde_yaml_ng::from_str(&text).map_err(|source| ConfigError::Yaml {
             path: path.to_owned(),
             source,
@@ -254,7 +237,7 @@ mod tests {
         ));
         assert!(matches!(
             PerceptionConfig::from_file(Path::new("/nonexistent/x.yaml")),
-            Err(ConfigError::Read { .. })
+            Err(ConfigError::File(FileError::Io { .. }))
         ));
     }
 

@@ -7,7 +7,7 @@
 //! Memory stays bounded by one scene: BEV tensors are dropped once the model has read them,
 //! and only the small per-frame detections and labels are kept for the split's matching.
 //! `test-interact` keeps, of each scene's frames, those the interact selector
-//! ([`crate::sim::interact::interact_frames`]) picks within that scene's window. The selector
+//! ([`crate::dataset::interact_frames`]) picks within that scene's window. The selector
 //! needs the frames after a frame to decide on it, so each simulated sample waits (at most 5 s
 //! of frames, [`FrameSelector`]) until it is known to be kept, and the model runs only on
 //! the kept ones.
@@ -17,20 +17,19 @@ use std::ops::Range;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::bev::BevTensor;
-use crate::boxes::BevBox;
+use crate::dataset::{scene_samples, DataError, ExampleBuilder, FrameSelection, FrameSelector};
 use crate::inference::TrainedModel;
 use crate::metrics::{EvalActor, EvalConfig, EvalDetection, Evaluator, FrameEval, MetricsError};
 use crate::model::network::{NetError, StageTimes};
-use crate::ros::msgs::interaction_transformer_msgs::PredictedActor;
-use crate::sim::interact::{FrameSelection, FrameSelector};
+use crate::model::ActorForecast;
 use crate::sim::{Split, TrainingSample};
-pub use crate::train::data::ground_truth_in_base;
-use crate::train::data::{scene_samples, DataError, ExampleBuilder};
+use crate::train::{TrainConfig, TrainError};
+
+pub use crate::dataset::ground_truth_in_base;
 
 /// Most labelled frames simulated per scene (10 min at 10 Hz).
 pub const MAX_FRAMES_PER_SCENE: usize = 6000;
@@ -50,6 +49,8 @@ pub enum EvalError {
     },
     #[error("metrics: {0}")]
     Metrics(#[from] MetricsError),
+    #[error("the model's training recipe: {0}")]
+    Recipe(#[from] Box<TrainError>),
 }
 
 /// Which frames of which split to score, and how.
@@ -169,32 +170,19 @@ impl fmt::Display for SplitResult {
     }
 }
 
-/// The model's actors (in `base_link`) as scored detections, beside the frame's ground truth
-/// (in the same `base_link`). Box heading and waypoints are taken about `base_link` z; the
-/// trajectory's waypoints are the detection's future steps in order.
-pub fn frame_eval(actors: &[PredictedActor], ground_truth: Vec<EvalActor>) -> FrameEval {
-    let detections = actors
+/// The model's forecasts (in `base_link`) as scored detections, beside the frame's ground
+/// truth (in the same `base_link`); the waypoints are the detection's future steps in order.
+pub fn frame_eval(forecasts: &[ActorForecast], ground_truth: Vec<EvalActor>) -> FrameEval {
+    let detections = forecasts
         .iter()
-        .map(|actor| {
-            let p = &actor.pose.position;
-            let q = &actor.pose.orientation;
-            let forward =
-                UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z)) * Vector3::x();
-            EvalDetection {
-                bbox: BevBox {
-                    x_m: p.x as f32,
-                    y_m: p.y as f32,
-                    length_m: actor.length as f32,
-                    width_m: actor.width as f32,
-                    yaw_rad: forward.y.atan2(forward.x) as f32,
-                },
-                score: actor.score,
-                future: actor
-                    .trajectory
-                    .iter()
-                    .map(|w| [w.x as f32, w.y as f32, w.yaw as f32])
-                    .collect(),
-            }
+        .map(|forecast| EvalDetection {
+            bbox: forecast.bbox,
+            score: forecast.score,
+            future: forecast
+                .waypoints
+                .iter()
+                .map(|w| [w.x_m, w.y_m, w.yaw_rad])
+                .collect(),
         })
         .collect();
     FrameEval {
@@ -305,7 +293,9 @@ pub fn evaluate_shared_detector(
         )));
     }
     let builder = ExampleBuilder::new(first.perception.clone())?;
-    let template = first.scene_template(options.frames_per_scene);
+    let template = TrainConfig::of_model(models[0])
+        .map_err(Box::new)?
+        .scene_template(options.frames_per_scene);
     let bar = progress_bar(progress, (options.scenes * options.frames_per_scene) as u64);
     let mut evaluators: Vec<Evaluator> = models.iter().map(|_| Evaluator::default()).collect();
     let mut inference = vec![InferenceTime::default(); models.len()];
@@ -375,46 +365,41 @@ fn progress_bar(visible: bool, frames: u64) -> ProgressBar {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::msgs::builtin_interfaces::Duration;
-    use crate::ros::msgs::geometry_msgs::{Point, Pose, Quaternion as RosQuaternion};
-    use crate::ros::msgs::interaction_transformer_msgs::Waypoint;
+    use crate::boxes::BevBox;
+    use crate::model::ForecastWaypoint;
 
-    fn actor(x: f64, y: f64, yaw_rad: f64, score: f32, waypoints: &[[f64; 3]]) -> PredictedActor {
-        let (sin, cos) = (0.5 * yaw_rad).sin_cos();
-        PredictedActor {
-            id: 0,
-            score,
-            pose: Pose {
-                position: Point { x, y, z: 0.8 },
-                orientation: RosQuaternion {
-                    x: 0.0,
-                    y: 0.0,
-                    z: sin,
-                    w: cos,
-                },
+    fn forecast(
+        x_m: f32,
+        y_m: f32,
+        yaw_rad: f32,
+        score: f32,
+        waypoints: &[[f32; 3]],
+    ) -> ActorForecast {
+        ActorForecast {
+            bbox: BevBox {
+                x_m,
+                y_m,
+                length_m: 4.5,
+                width_m: 1.9,
+                yaw_rad,
             },
-            length: 4.5,
-            width: 1.9,
-            height: 1.6,
-            trajectory: waypoints
+            score,
+            class: None,
+            waypoints: waypoints
                 .iter()
                 .enumerate()
-                .map(|(k, &[x, y, yaw])| Waypoint {
-                    time_from_start: Duration {
-                        sec: 0,
-                        nanosec: 500_000_000 * (k as u32 + 1),
-                    },
-                    x,
-                    y,
-                    yaw,
+                .map(|(k, &[x_m, y_m, yaw_rad])| ForecastWaypoint {
+                    time_s: 0.5 * (k + 1) as f64,
+                    x_m,
+                    y_m,
+                    yaw_rad,
                 })
                 .collect(),
-            ..Default::default()
         }
     }
 
     #[test]
-    fn predicted_actors_become_detections_and_truth_is_kept() {
+    fn forecasts_become_detections_and_truth_is_kept() {
         let truth = vec![EvalActor {
             bbox: BevBox {
                 x_m: 3.0,
@@ -426,38 +411,30 @@ mod tests {
             num_lidar_points: 7,
             future: vec![Some([3.5, 4.0, 0.1]), None],
         }];
-        let actors = [
-            actor(
+        let forecasts = [
+            forecast(
                 10.0,
                 -2.0,
                 2.5,
                 0.8,
                 &[[11.0, -2.5, 2.4], [12.0, -3.0, 2.3]],
             ),
-            // A heading past ±π comes back wrapped.
-            actor(-5.0, 6.0, 4.0, 0.3, &[[-5.0, 6.0, 4.0], [-5.0, 6.0, 4.0]]),
+            forecast(-5.0, 6.0, -2.0, 0.3, &[[-5.0, 6.0, -2.0]]),
         ];
-        let frame = frame_eval(&actors, truth.clone());
+        let frame = frame_eval(&forecasts, truth.clone());
         assert_eq!(frame.ground_truth, truth);
         assert_eq!(frame.detections.len(), 2);
         let d = &frame.detections[0];
-        assert_eq!(
-            (d.bbox.x_m, d.bbox.y_m, d.bbox.length_m, d.bbox.width_m),
-            (10.0, -2.0, 4.5, 1.9)
-        );
-        assert!((d.bbox.yaw_rad - 2.5).abs() < 1e-6, "{}", d.bbox.yaw_rad);
+        assert_eq!(d.bbox, forecasts[0].bbox);
         assert_eq!(d.score, 0.8);
         assert_eq!(d.future, vec![[11.0, -2.5, 2.4], [12.0, -3.0, 2.3]]);
-        let wrapped = frame.detections[1].bbox.yaw_rad;
-        let expected = (4.0 - std::f64::consts::TAU) as f32;
-        assert!((wrapped - expected).abs() < 1e-5, "{wrapped}");
+        assert_eq!(frame.detections[1].future, vec![[-5.0, 6.0, -2.0]]);
         assert_eq!(frame.detections[1].score, 0.3);
     }
 
     #[test]
-    fn a_degenerate_pose_is_caught_by_the_evaluator() {
-        let mut bad = actor(1.0, 1.0, 0.0, 0.5, &[[1.0, 1.0, 0.0]]);
-        bad.pose.position.x = f64::NAN;
+    fn a_degenerate_box_is_caught_by_the_evaluator() {
+        let bad = forecast(f32::NAN, 1.0, 0.0, 0.5, &[[1.0, 1.0, 0.0]]);
         let mut evaluator = Evaluator::default();
         assert!(matches!(
             evaluator.add(frame_eval(&[bad], Vec::new())),

@@ -1,29 +1,26 @@
-//! The trained model as the node and the bag replay run it: the folder `itx train` writes
-//! (`config.json`, the [`TrainConfig`], beside `model.bpk`, the weights) loaded onto a device,
-//! and plugged into the node through [`ActorPredictor`].
+//! Trained weights loaded for use: the folder `itx train` writes (`config.json` beside
+//! `model.bpk`) read as a [`ModelDescription`] and its network, on one device. The pipeline
+//! runs it behind [`crate::pipeline::ActorPredictor`]; evaluation, pictures and the ablation
+//! run its network directly.
 //!
 //! The weights define the input: the BEV grid, Z bins, sweep count and map channels they were
-//! trained on come from `config.json`, and a front end configured otherwise is refused at start
+//! trained on come from `config.json`, and a front end configured otherwise is refused
 //! ([`TrainedModel::check_perception`]) instead of feeding the network a tensor it never saw.
 
 use std::path::{Path, PathBuf};
 
-use burn::config::Config;
 use burn::module::Module;
 use burn::tensor::Device;
 use thiserror::Error;
 
 use crate::config::PerceptionConfig;
-use crate::frontend::BevFrame;
-use crate::model::network::{Inference, InteractionTransformerNet};
-use crate::model::try_init_seeded;
-use crate::node::{ActorPredictor, CameraView, PredictError};
-use crate::ros::msgs::interaction_transformer_msgs::PredictedActor;
-use crate::train::TrainConfig;
+use crate::files::{self, FileError};
+use crate::model::network::InteractionTransformerNet;
+use crate::model::{try_init_seeded, ModelDescription};
 
 /// The weights file inside a weights folder.
 pub const WEIGHTS_FILE: &str = "model.bpk";
-/// The training configuration beside it.
+/// The model's description beside it (with the training recipe, see `crate::train`).
 pub const CONFIG_FILE: &str = "config.json";
 /// Largest `config.json` read [bytes].
 const MAX_CONFIG_BYTES: u64 = 1 << 20;
@@ -33,18 +30,8 @@ const MAX_WEIGHTS_BYTES: u64 = 2 << 30;
 /// Why a model could not be loaded or used.
 #[derive(Debug, Error)]
 pub enum ModelError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{path}: {size} bytes is more than the {limit} a {what} may have")]
-    TooLarge {
-        path: PathBuf,
-        size: u64,
-        limit: u64,
-        what: &'static str,
-    },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("{path}: {reason}")]
     Invalid { path: PathBuf, reason: String },
     #[error(
@@ -54,11 +41,11 @@ pub enum ModelError {
     PerceptionMismatch { weights: PathBuf, detail: String },
 }
 
-/// A trained network and the configuration it was trained with, on one device.
+/// A trained network and its description, on one device.
 #[derive(Debug)]
 pub struct TrainedModel {
     net: InteractionTransformerNet,
-    config: TrainConfig,
+    config: ModelDescription,
     device: Device,
     folder: PathBuf,
 }
@@ -77,12 +64,13 @@ impl TrainedModel {
             path.to_owned()
         };
         let config_path = folder.join(CONFIG_FILE);
-        check_size(&config_path, MAX_CONFIG_BYTES, "training config")?;
-        check_size(&weights, MAX_WEIGHTS_BYTES, "weights file")?;
-        let config = TrainConfig::load(&config_path).map_err(|e| ModelError::Invalid {
-            path: config_path.clone(),
-            reason: e.to_string(),
-        })?;
+        let text = files::read_text(&config_path, MAX_CONFIG_BYTES, "model config")?;
+        files::checked_size(&weights, MAX_WEIGHTS_BYTES, "weights file")?;
+        let config: ModelDescription =
+            serde_json::from_str(&text).map_err(|e| ModelError::Invalid {
+                path: config_path.clone(),
+                reason: e.to_string(),
+            })?;
         let invalid = |path: &Path, reason: String| ModelError::Invalid {
             path: path.to_owned(),
             reason,
@@ -106,9 +94,14 @@ impl TrainedModel {
         &self.net
     }
 
-    /// The configuration the weights were trained with (`config.json`).
-    pub fn config(&self) -> &TrainConfig {
+    /// The network and the BEV input the weights were trained with (`config.json`).
+    pub fn config(&self) -> &ModelDescription {
         &self.config
+    }
+
+    /// The weights folder (its `config.json` also holds the training recipe).
+    pub fn folder(&self) -> &Path {
+        &self.folder
     }
 
     pub fn device(&self) -> &Device {
@@ -139,44 +132,6 @@ impl TrainedModel {
             }),
         }
     }
-
-    /// Detections and trajectories of one BEV frame (LiDAR and map; see the module docs of
-    /// [`crate::model::network`] for the camera path).
-    pub fn infer(&self, frame: &BevFrame<'_>) -> Result<Inference, PredictError> {
-        self.net
-            .infer(frame.tensor, &self.device)
-            .map_err(|e| PredictError {
-                reason: e.to_string(),
-            })
-    }
-}
-
-impl ActorPredictor for TrainedModel {
-    fn predict(
-        &mut self,
-        frame: &BevFrame<'_>,
-        _cameras: &[CameraView<'_>],
-    ) -> Result<Vec<PredictedActor>, PredictError> {
-        self.infer(frame).map(|inference| inference.actors)
-    }
-}
-
-fn check_size(path: &Path, limit: u64, what: &'static str) -> Result<(), ModelError> {
-    let size = std::fs::metadata(path)
-        .map_err(|source| ModelError::Io {
-            path: path.to_owned(),
-            source,
-        })?
-        .len();
-    if size > limit {
-        return Err(ModelError::TooLarge {
-            path: path.to_owned(),
-            size,
-            limit,
-            what,
-        });
-    }
-    Ok(())
 }
 
 /// The device models run on: with the `wgpu` feature the GPU wgpu prefers (override with

@@ -7,21 +7,22 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use interaction_transformer::ablation::{self, AblationEval};
 use interaction_transformer::bag::BagReader;
+use interaction_transformer::bench::{self, BenchConfig};
 use interaction_transformer::bev::render_bev;
 use interaction_transformer::config::PerceptionConfig;
+use interaction_transformer::dataset::FrameSelection;
 use interaction_transformer::evaluation::{evaluate_split, SplitEval};
-use interaction_transformer::frontend::Frontend;
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::metrics::EvalRegion;
-use interaction_transformer::model::bench::{self, BenchConfig};
-use interaction_transformer::node::{run_node, NodeArgs};
+use interaction_transformer::node::run_node;
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
+use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::player::{play_bag, PlayOptions};
 use interaction_transformer::render::{render_scene, RenderConfig, SceneRender};
 use interaction_transformer::replay::harness::{self, HarnessOptions};
 use interaction_transformer::replay::replay_frames;
+use interaction_transformer::ros::args::NodeArgs;
 use interaction_transformer::shutdown::ShutdownSignal;
-use interaction_transformer::sim::interact::FrameSelection;
 use interaction_transformer::sim::{record_scenario, SimConfig, Split};
 use interaction_transformer::train::{self, RunOptions, TrainConfig};
 use tracing_subscriber::EnvFilter;
@@ -366,7 +367,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
         } => {
             let config = PerceptionConfig::from_file(&params)?;
             let reader = BagReader::open(&bag)?;
-            let mut frontend = Frontend::new(config.clone())?;
+            let mut pipeline = Pipeline::new(PipelineConfig::lidar_only(config.clone()), None)?;
             let shutdown = ShutdownSignal::install()?;
             let bev = &config.bev;
             println!(
@@ -390,7 +391,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             let mut last_image = None;
             let summary = replay_frames(
                 &reader,
-                &mut frontend,
+                &mut pipeline,
                 pointcloud_topic.as_deref(),
                 frames,
                 Some(&shutdown),
@@ -598,7 +599,8 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             }
             let params =
                 TrainConfig::from_file(&PathBuf::from(format!("params/{config}.param.yaml")))?;
-            let mut bench_config = BenchConfig::new(params.model, params.perception);
+            let description = params.description;
+            let mut bench_config = BenchConfig::new(description.model, description.perception);
             bench_config.frames = frames;
             bench_config.actors = actors;
             println!("{}", bench::run(&bench_config, &default_device())?);
@@ -704,8 +706,9 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 );
                 return Ok(());
             }
-            let mut model = TrainedModel::load(&weights, &default_device())?;
-            let perception = model.config().perception.clone();
+            let model = TrainedModel::load(&weights, &default_device())?;
+            let config = PipelineConfig::lidar_only(model.config().perception.clone());
+            let mut pipeline = Pipeline::new(config, Some(Box::new(model)))?;
             let options = HarnessOptions {
                 pointcloud_topic,
                 max_frames,
@@ -716,7 +719,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 render_every,
                 progress: true,
             };
-            let summary = harness::run(&bags, &perception, &mut model, &options, Some(&shutdown))?;
+            let summary = harness::run(&bags, &mut pipeline, &options, Some(&shutdown))?;
             print!("{summary}");
             if let Some(path) = json {
                 std::fs::write(&path, serde_json::to_string_pretty(&summary)?)?;

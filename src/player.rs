@@ -21,7 +21,7 @@ use thiserror::Error;
 use tracing::{info, warn};
 
 use crate::bag::{BagError, BagReader, TopicInfo};
-use crate::node::{context_from_env, create_topic, DdsError};
+use crate::ros::dds::{context_from_env, create_topic, DdsError};
 use crate::ros::msgs::builtin_interfaces::Time;
 use crate::ros::msgs::grid_map_msgs::GridMap;
 use crate::ros::msgs::nav_msgs::OccupancyGrid;

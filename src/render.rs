@@ -1,8 +1,10 @@
 //! Pictures of a scored frame like the paper's Fig. 4: the BEV input ([`render_bev`]: forward
 //! up, left left), ground-truth boxes in green, detections in blue with their predicted
 //! centres as a line of dots, and in red every detection whose predicted future collides with
-//! another's (the TCR test of [`crate::metrics`], IoU above [`RenderConfig::collision_iou`]).
-//! [`side_by_side`] puts models next to each other; [`render_scene`] writes a scene's frames.
+//! another's (the TCR test of [`crate::metrics`], IoU above [`RenderConfig::collision_iou`]);
+//! the ego (`base_link`) as a white arrow, and on pictures wide enough for them a legend and a
+//! 10 m scale bar. [`side_by_side`] puts models next to each other; [`render_scene`] writes a
+//! scene's frames.
 
 use std::path::{Path, PathBuf};
 
@@ -12,16 +14,25 @@ use thiserror::Error;
 
 use crate::bev::{render_bev, BevGeometry, BevTensor, VoxelizerConfig};
 use crate::boxes::BevBox;
+use crate::dataset::{scene_samples, DataError};
 use crate::evaluation::{evaluate_sample, frame_eval, EvalError};
 use crate::inference::TrainedModel;
 use crate::metrics::{worst_future_iou, EvalActor, EvalDetection, FrameEval};
-use crate::ros::msgs::interaction_transformer_msgs::PredictedActor;
+use crate::model::ActorForecast;
 use crate::sim::Split;
-use crate::train::data::{scene_samples, DataError};
+use crate::train::TrainConfig;
 
 pub const TRUTH: Rgb<u8> = Rgb([60, 220, 90]);
 pub const DETECTION: Rgb<u8> = Rgb([70, 140, 255]);
 pub const COLLISION: Rgb<u8> = Rgb([255, 40, 40]);
+pub const EGO: Rgb<u8> = Rgb([255, 255, 255]);
+/// Legend and scale bar: text and the panel behind it.
+const LABEL: Rgb<u8> = Rgb([235, 235, 235]);
+const PANEL: Rgb<u8> = Rgb([40, 40, 40]);
+/// Pictures narrower than this get no legend or scale bar [px].
+const MIN_ANNOTATED_WIDTH_PX: u32 = 320;
+/// Length of the scale bar [m].
+const SCALE_BAR_M: f32 = 10.0;
 /// Between images of [`side_by_side`].
 const SEPARATOR: Rgb<u8> = Rgb([255, 255, 255]);
 const SEPARATOR_PX: u32 = 4;
@@ -66,7 +77,7 @@ pub struct RenderConfig {
 impl Default for RenderConfig {
     fn default() -> Self {
         Self {
-            scale: 2,
+            scale: 3,
             min_score: 0.5,
             collision_iou: 0.05,
         }
@@ -83,7 +94,7 @@ pub struct FrameOverlay {
 
 impl FrameOverlay {
     /// The model's `actors` and the frame's `truth`, drawn in the default style.
-    pub fn new(actors: &[PredictedActor], truth: &[EvalActor]) -> Self {
+    pub fn new(actors: &[ActorForecast], truth: &[EvalActor]) -> Self {
         Self {
             frame: frame_eval(actors, truth.to_vec()),
             style: RenderConfig::default(),
@@ -117,7 +128,9 @@ pub fn render_frame(
     let canvas = Canvas {
         grid,
         scale: style.scale as f32,
+        line_px: style.scale.div_ceil(2),
     };
+    canvas.draw_ego(&mut image);
     for actor in frame.ground_truth.iter().filter(|a| a.num_lidar_points > 0) {
         canvas.draw_box(&mut image, &actor.bbox, TRUTH);
     }
@@ -140,7 +153,73 @@ pub fn render_frame(
             from = [x_m, y_m];
         }
     }
+    if image.width() >= MIN_ANNOTATED_WIDTH_PX {
+        canvas.draw_scale_bar(&mut image);
+        draw_legend(&mut image);
+    }
     Ok(image)
+}
+
+/// The colours' meaning, in a panel at the top left.
+fn draw_legend(image: &mut RgbImage) {
+    let entries = [
+        (TRUTH, "ground truth"),
+        (DETECTION, "detection, 3 s forecast"),
+        (COLLISION, "colliding forecast"),
+        (EGO, "ego (base_link)"),
+    ];
+    let (line_h, pad) = (12, 6);
+    let width = 2 * pad
+        + 14
+        + 8 * entries
+            .iter()
+            .map(|(_, t)| t.len() as u32)
+            .max()
+            .unwrap_or(0);
+    fill(
+        image,
+        0,
+        0,
+        width,
+        2 * pad + line_h * entries.len() as u32,
+        PANEL,
+    );
+    for (k, (colour, text)) in entries.iter().enumerate() {
+        let top = pad + line_h * k as u32;
+        fill(image, pad, top + 1, 8, 6, *colour);
+        draw_text(image, pad + 14, top, text, LABEL);
+    }
+}
+
+/// `text` in the 8 × 8 pixel font with its top left at (u, v); characters it lacks are blank.
+fn draw_text(image: &mut RgbImage, u: u32, v: u32, text: &str, colour: Rgb<u8>) {
+    for (k, c) in text.chars().enumerate() {
+        let glyph = font8x8::legacy::BASIC_LEGACY
+            .get(c as usize)
+            .copied()
+            .unwrap_or_default();
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..8 {
+                if bits >> col & 1 == 1 {
+                    put(
+                        image,
+                        (u + 8 * k as u32 + col) as f32,
+                        (v + row as u32) as f32,
+                        colour,
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// A filled rectangle, clipped to the picture.
+fn fill(image: &mut RgbImage, u: u32, v: u32, width: u32, height: u32, colour: Rgb<u8>) {
+    for y in v..(v + height).min(image.height()) {
+        for x in u..(u + width).min(image.width()) {
+            image.put_pixel(x, y, colour);
+        }
+    }
 }
 
 /// `images` left to right, top-aligned, with a white bar between them (e.g. baseline, full
@@ -200,7 +279,9 @@ pub fn render_scene(
         path: out_dir.to_owned(),
         source: image::ImageError::IoError(e),
     })?;
-    let template = first.config().scene_template(options.frames);
+    let template = TrainConfig::of_model(first)
+        .map_err(|e| RenderError::Options(e.to_string()))?
+        .scene_template(options.frames);
     let mut written = Vec::new();
     for (index, sample) in scene_samples(&template, seed, options.frames)?.enumerate() {
         let sample = sample?;
@@ -231,6 +312,8 @@ pub fn render_scene(
 struct Canvas<'a> {
     grid: &'a BevGeometry,
     scale: f32,
+    /// Width of the lines [px].
+    line_px: u32,
 }
 
 impl Canvas<'_> {
@@ -241,6 +324,45 @@ impl Canvas<'_> {
             (g.y_max_m - y_m) / g.resolution_m * self.scale,
             (g.x_max_m - x_m) / g.resolution_m * self.scale,
         ]
+    }
+
+    /// An arrow along +x from the `base_link` origin: where the ego is and where it faces.
+    fn draw_ego(&self, image: &mut RgbImage) {
+        let tip = [3.0, 0.0];
+        self.draw_line(image, [-1.5, 0.0], tip, EGO);
+        self.draw_line(image, tip, [1.8, 1.0], EGO);
+        self.draw_line(image, tip, [1.8, -1.0], EGO);
+    }
+
+    /// [`SCALE_BAR_M`] with end ticks and its length, at the bottom left.
+    fn draw_scale_bar(&self, image: &mut RgbImage) {
+        let length_px = SCALE_BAR_M / self.grid.resolution_m * self.scale;
+        let (left, bottom) = (10.0, image.height() as f32 - 10.0);
+        fill(
+            image,
+            4,
+            (bottom - 20.0) as u32,
+            length_px as u32 + 14,
+            26,
+            PANEL,
+        );
+        for i in 0..=length_px as u32 {
+            put(image, left + i as f32, bottom, LABEL);
+            put(image, left + i as f32, bottom - 1.0, LABEL);
+        }
+        for tick in [left, left + length_px] {
+            for dv in 0..6 {
+                put(image, tick, bottom - dv as f32, LABEL);
+            }
+        }
+        let label = format!("{SCALE_BAR_M:.0} m");
+        draw_text(
+            image,
+            left as u32 + 2,
+            (bottom - 16.0) as u32,
+            &label,
+            LABEL,
+        );
     }
 
     fn draw_box(&self, image: &mut RgbImage, bbox: &BevBox, colour: Rgb<u8>) {
@@ -259,7 +381,7 @@ impl Canvas<'_> {
         }
     }
 
-    /// A one-pixel line; parts outside the picture are skipped.
+    /// A line [`Self::line_px`] wide; parts outside the picture are skipped.
     fn draw_line(&self, image: &mut RgbImage, from_m: [f32; 2], to_m: [f32; 2], colour: Rgb<u8>) {
         let ([u0, v0], [u1, v1]) = (self.pixel(from_m), self.pixel(to_m));
         // Steps bounded by a few picture sizes, whatever the (finite or not) endpoints.
@@ -272,9 +394,20 @@ impl Canvas<'_> {
         if !steps.is_finite() {
             return;
         }
+        let width = self.line_px as i32;
         for i in 0..=steps as u32 {
             let t = i as f32 / steps;
-            put(image, u0 + (u1 - u0) * t, v0 + (v1 - v0) * t, colour);
+            let (u, v) = (u0 + (u1 - u0) * t, v0 + (v1 - v0) * t);
+            for du in 0..width {
+                for dv in 0..width {
+                    put(
+                        image,
+                        u + (du - width / 2) as f32,
+                        v + (dv - width / 2) as f32,
+                        colour,
+                    );
+                }
+            }
         }
     }
 }

@@ -12,16 +12,16 @@ pub mod report;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use burn::config::Config;
 use thiserror::Error;
 
+use crate::dataset::FrameSelection;
 use crate::inference::TrainedModel;
 use crate::model::prediction::{
     AttentionNormalization, ConvSocialPoolConfig, InteractionConfig, InteractionTransformerConfig,
     PredictionLossConfig, PredictorConfig, RelativeFrame, ResBlockConfig, SecondStageConfig,
     SocialPoolConfig,
 };
-use crate::sim::interact::FrameSelection;
+use crate::model::ModelDescription;
 use crate::train::{
     checkpoint_step, same_json, FrozenDetector, RunOptions, TrainConfig, TrainError, TrainParams,
 };
@@ -33,9 +33,6 @@ pub use report::{AblationEval, AblationResults};
 /// prediction stage more boxes per frame, and the steps of the recurrent Transformers grow
 /// with their square. `docs/results.md` holds a four times longer run on twice the frames.
 pub const DEFAULT_STEPS: usize = 3000;
-
-/// Largest variant `config.json` read back [bytes].
-const MAX_CONFIG_BYTES: u64 = 1 << 20;
 
 /// A table of the paper a variant reproduces a row of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -364,11 +361,12 @@ impl Variant {
     /// data) under `settings`, with `collision_weight` as in [`Self::prediction_loss`].
     pub fn train_config(
         &self,
-        base: &TrainConfig,
+        base: &ModelDescription,
         collision_weight: Option<f32>,
         settings: TrainParams,
     ) -> Result<TrainConfig, TrainError> {
-        base.with_prediction_stage(
+        TrainConfig::with_prediction_stage(
+            base,
             self.predictor(&base.model.predictor),
             self.prediction_loss(&base.model.prediction_loss, collision_weight),
             settings,
@@ -486,7 +484,11 @@ pub fn run(
     out_dir: &Path,
     options: &AblationOptions,
 ) -> Result<Ablation, AblationError> {
-    let settings = settings(&base.config().train, options.steps, options.train_data);
+    let recipe = TrainConfig::of_model(base).map_err(|e| AblationError::Train {
+        variant: "the base model".into(),
+        source: Box::new(e),
+    })?;
+    let settings = settings(&recipe.train, options.steps, options.train_data);
     let runs = train(base, out_dir, options, &settings)?;
     let results = match &options.eval {
         None => None,
@@ -545,9 +547,7 @@ fn train(
         let started_at = checkpoint_step(&folder).map_err(failed(variant))?;
         if let Some(step) = started_at {
             let saved_path = folder.join("config.json");
-            let small = std::fs::metadata(&saved_path).is_ok_and(|m| m.len() <= MAX_CONFIG_BYTES);
-            let same = small
-                && TrainConfig::load(&saved_path).is_ok_and(|saved| same_json(&saved, &wanted));
+            let same = TrainConfig::load(&saved_path).is_ok_and(|saved| same_json(&saved, &wanted));
             if !same || step > settings.steps {
                 return Err(AblationError::ConfigChanged {
                     folder,

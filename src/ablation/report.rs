@@ -16,11 +16,12 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::{AblationError, Interaction, PaperTable, Variant, VariantRun, VARIANTS};
+use crate::dataset::FrameSelection;
 use crate::evaluation::{evaluate_shared_detector, SplitEval, SplitResult};
+use crate::files;
 use crate::inference::TrainedModel;
 use crate::metrics::{AtRecall, DisplacementMetric, RecallMetrics};
 use crate::model::prediction::{AttentionNormalization, RelativeFrame};
-use crate::sim::interact::FrameSelection;
 use crate::sim::Split;
 use crate::train::TrainParams;
 
@@ -97,10 +98,8 @@ pub(super) fn forget_results(folder: &Path, eval: &AblationEval) {
 /// `folder`'s saved result of `options`, if there is one for exactly these scenes and frames.
 fn saved_result(folder: &Path, options: &SplitEval) -> Option<SplitResult> {
     let path = result_path(folder, options.split);
-    if std::fs::metadata(&path).ok()?.len() > MAX_RESULT_BYTES {
-        return None;
-    }
-    let result: SplitResult = serde_json::from_slice(&std::fs::read(&path).ok()?).ok()?;
+    let bytes = files::read_bytes(&path, MAX_RESULT_BYTES, "saved result").ok()?;
+    let result: SplitResult = serde_json::from_slice(&bytes).ok()?;
     let first = options.split.seeds().start;
     let same = result.seeds == [first, first + options.scenes as u64]
         && result.frames_simulated == options.scenes * options.frames_per_scene

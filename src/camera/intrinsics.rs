@@ -212,6 +212,26 @@ impl CameraIntrinsics {
         })
     }
 
+    /// An ideal pinhole camera (no distortion, not rectified): focal lengths and principal
+    /// point [px] of a `width_px` × `height_px` image in the optical frame `frame_id`.
+    pub fn pinhole(
+        frame_id: &str,
+        [width_px, height_px]: [u32; 2],
+        [fx, fy]: [f64; 2],
+        [cx, cy]: [f64; 2],
+    ) -> Result<Self, CameraInfoError> {
+        let mut info = CameraInfo {
+            width: width_px,
+            height: height_px,
+            k: [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0],
+            r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            p: [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+            ..CameraInfo::default()
+        };
+        info.header.frame_id = frame_id.to_owned();
+        Self::from_camera_info(&info)
+    }
+
     /// The camera's optical frame.
     pub fn frame_id(&self) -> &str {
         &self.frame_id

@@ -500,31 +500,19 @@ fn bilinear(u: f64, v: f64, feature_hw: [usize; 2], first_pixel: i64) -> ([i64; 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros::msgs::sensor_msgs::CameraInfo;
     use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
     /// 40 × 40 px pinhole camera, f = 20 px, at the base_link origin looking along +x.
     fn camera() -> (CameraIntrinsics, Isometry3<f64>) {
-        let info = CameraInfo {
-            width: 40,
-            height: 40,
-            k: [20.0, 0.0, 19.5, 0.0, 20.0, 19.5, 0.0, 0.0, 1.0],
-            r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-            p: [
-                20.0, 0.0, 19.5, 0.0, 0.0, 20.0, 19.5, 0.0, 0.0, 0.0, 1.0, 0.0,
-            ],
-            ..CameraInfo::default()
-        };
         let optical_from_base = Matrix3::new(0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0);
         let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
             optical_from_base,
         ));
         let camera_from_base =
             Isometry3::from_parts(Translation3::from(Vector3::zeros()), rotation);
-        (
-            CameraIntrinsics::from_camera_info(&info).unwrap(),
-            camera_from_base,
-        )
+        let intrinsics =
+            CameraIntrinsics::pinhole("camera", [40, 40], [20.0, 20.0], [19.5, 19.5]).unwrap();
+        (intrinsics, camera_from_base)
     }
 
     #[test]

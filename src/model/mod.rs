@@ -7,14 +7,15 @@
 //! x = x_min_m + (i + 0.5)·s·resolution_m, y = y_min_m + (j + 0.5)·s·resolution_m
 //! ([`feature_cell_centre`]).
 
-pub mod bench;
 pub mod bev_backbone;
 pub mod config;
 pub mod continuous_fusion;
+pub mod description;
 pub mod detection;
 pub mod detection_head;
 pub mod detection_loss;
 pub mod detection_targets;
+pub mod forecast;
 pub mod image_stream;
 pub mod labels;
 pub mod network;
@@ -29,8 +30,10 @@ use burn::tensor::{Device, Tensor};
 
 pub use config::{DetectorConfig, DetectorConfigError};
 pub use continuous_fusion::{CameraView, FusionError, FusionGeometry, FusionSample, FusionTensors};
+pub use description::ModelDescription;
 pub use detection::{decode_detections, oriented_nms, DecodeConfig, Detection};
 pub use detection_targets::{DetectionTargets, TargetTensors};
+pub use forecast::{ActorForecast, ForecastWaypoint};
 pub use labels::ActorLabel;
 pub use resnet_weights::ResNetWeightsError;
 

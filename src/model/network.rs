@@ -1,7 +1,7 @@
 //! The whole network of paper §III-E: the fused detector and the recurrent Interaction
 //! Transformer in one module, trained end to end with L_total = L_detect + α (L_prop + L_refine)
-//! (the prediction loss already sums the proposal and refine terms), and decoded for the node
-//! into [`PredictedActor`]s in `base_link`.
+//! (the prediction loss already sums the proposal and refine terms), and decoded into
+//! [`ActorForecast`]s in `base_link`.
 //!
 //! Which boxes the prediction stage sees while training ([`ActorSource`]): an untrained head
 //! scores every cell near 0.5, so decoding it online would hand the prediction stage hundreds
@@ -23,6 +23,7 @@ use thiserror::Error;
 use super::detection::DecodeError;
 use super::detection_loss::DetectionLoss;
 use super::detection_targets::TargetError;
+use super::forecast::{ActorForecast, ForecastWaypoint};
 use super::prediction::{
     ActorBatch, ActorLimits, FeatureGrid, PredictionError, PredictionLoss, PredictionLossConfig,
     PredictionTargets, PredictorConfig, TrajectoryPredictor,
@@ -33,13 +34,6 @@ use super::{
 };
 use crate::bev::{BevTensor, VoxelizerConfig};
 use crate::model::labels::FUTURE_STEP_S;
-use crate::ros::msgs::builtin_interfaces::Duration;
-use crate::ros::msgs::geometry_msgs::{Point, Pose, Quaternion};
-use crate::ros::msgs::interaction_transformer_msgs::{ActorClass, PredictedActor, Waypoint};
-
-/// Height reported for every actor [m]: the BEV detector estimates none.
-pub const NOMINAL_HEIGHT_M: f64 = 1.7;
-
 /// The whole model: input representation, detector, predictor and the loss weighting.
 #[derive(Config, Debug)]
 pub struct ModelConfig {
@@ -199,7 +193,7 @@ pub struct StageTimes {
 /// The actors of one frame and what finding them cost.
 #[derive(Debug, Clone)]
 pub struct Inference {
-    pub actors: Vec<PredictedActor>,
+    pub actors: Vec<ActorForecast>,
     pub times: StageTimes,
 }
 
@@ -435,12 +429,12 @@ impl InteractionTransformerNet {
     }
 
     /// Trajectories for `detections` (of a batch of one) from the detector's `features`,
-    /// as messages in `base_link`, in detection order.
+    /// in `base_link`, in detection order.
     pub fn predict(
         &self,
         features: Tensor<4>,
         detections: &[Detection],
-    ) -> Result<Vec<PredictedActor>, NetError> {
+    ) -> Result<Vec<ActorForecast>, NetError> {
         let device = features.device();
         let actors = ActorBatch::from_detections(detections, 1, self.limits(), &device)?;
         let output = self
@@ -450,8 +444,7 @@ impl InteractionTransformerNet {
         Ok(detections
             .iter()
             .zip(trajectories)
-            .enumerate()
-            .map(|(id, (d, trajectory))| predicted_actor(id as u32, d, &trajectory))
+            .map(|(d, trajectory)| forecast(d, &trajectory))
             .collect())
     }
 
@@ -563,51 +556,22 @@ fn label_detections(
     detections
 }
 
-fn yaw_quaternion(yaw_rad: f64) -> Quaternion {
-    let (sin, cos) = (0.5 * yaw_rad).sin_cos();
-    Quaternion {
-        x: 0.0,
-        y: 0.0,
-        z: sin,
-        w: cos,
-    }
-}
-
-fn predicted_actor(id: u32, detection: &Detection, trajectory: &[[f32; 3]]) -> PredictedActor {
-    let b = detection.bbox;
-    let trajectory = trajectory
+/// A detection and its trajectory's `(x_m, y_m, yaw_rad)` waypoints, [`FUTURE_STEP_S`] apart.
+fn forecast(detection: &Detection, trajectory: &[[f32; 3]]) -> ActorForecast {
+    let waypoints = trajectory
         .iter()
         .enumerate()
-        .map(|(step, pose)| {
-            let t_ns = ((step + 1) as f64 * f64::from(FUTURE_STEP_S) * 1e9).round() as u64;
-            Waypoint {
-                time_from_start: Duration {
-                    sec: (t_ns / 1_000_000_000) as i32,
-                    nanosec: (t_ns % 1_000_000_000) as u32,
-                },
-                x: f64::from(pose[0]),
-                y: f64::from(pose[1]),
-                yaw: f64::from(pose[2]),
-            }
+        .map(|(step, pose)| ForecastWaypoint {
+            time_s: (step + 1) as f64 * f64::from(FUTURE_STEP_S),
+            x_m: pose[0],
+            y_m: pose[1],
+            yaw_rad: pose[2],
         })
         .collect();
-    PredictedActor {
-        id,
-        classification: ActorClass {
-            value: ActorClass::UNKNOWN,
-        },
+    ActorForecast {
+        bbox: detection.bbox,
         score: detection.score,
-        pose: Pose {
-            position: Point {
-                x: f64::from(b.x_m),
-                y: f64::from(b.y_m),
-                z: 0.5 * NOMINAL_HEIGHT_M,
-            },
-            orientation: yaw_quaternion(f64::from(b.yaw_rad)),
-        },
-        length: f64::from(b.length_m),
-        width: f64::from(b.width_m),
-        height: NOMINAL_HEIGHT_M,
-        trajectory,
+        class: None,
+        waypoints,
     }
 }

@@ -10,6 +10,7 @@ use burn::store::{ModuleSnapshot, PyTorchToBurnAdapter, SafetensorsStore};
 use thiserror::Error;
 
 use super::image_stream::ResNet18;
+use crate::files::{self, FileError};
 
 /// Largest weights file accepted [bytes] (torchvision's ResNet-18 is 47 MB).
 pub const MAX_WEIGHTS_FILE_BYTES: u64 = 512 << 20;
@@ -17,14 +18,8 @@ pub const MAX_WEIGHTS_FILE_BYTES: u64 = 512 << 20;
 /// A weights file that does not fit the ResNet-18.
 #[derive(Debug, Error)]
 pub enum ResNetWeightsError {
-    #[error("cannot read weights file {path}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("weights file {path} has {bytes} bytes, more than {MAX_WEIGHTS_FILE_BYTES}")]
-    TooLarge { path: String, bytes: u64 },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("weights file {path} is not valid safetensors: {message}")]
     Format { path: String, message: String },
     #[error("weights file {path} lacks {missing:?}")]
@@ -40,15 +35,7 @@ impl ResNet18 {
     /// safetensors file at `path`. Every parameter must be present with its shape.
     pub fn load_torchvision_safetensors(self, path: &Path) -> Result<Self, ResNetWeightsError> {
         let name = path.display().to_string();
-        let bytes = std::fs::metadata(path)
-            .map_err(|source| ResNetWeightsError::Io {
-                path: name.clone(),
-                source,
-            })?
-            .len();
-        if bytes > MAX_WEIGHTS_FILE_BYTES {
-            return Err(ResNetWeightsError::TooLarge { path: name, bytes });
-        }
+        files::checked_size(path, MAX_WEIGHTS_FILE_BYTES, "ResNet-18 weights file")?;
         // Partial loading without validation turns missing and mis-shaped tensors into a
         // structured result instead of an error string; both are refused below all the same.
         let mut store = SafetensorsStore::from_file(path)

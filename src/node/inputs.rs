@@ -4,12 +4,12 @@
 use futures::stream::{self, BoxStream, StreamExt};
 use ros2_client::{MessageInfo, Node, QosProfile, Subscription};
 
-use super::cameras::CameraMessage;
-use super::dds::{create_topic, DdsError};
 use super::params::{CameraTransport, NodeConfig};
-use super::ros_args::NodeArgs;
 use super::topics;
 use super::worker::StateUpdate;
+use crate::pipeline::CameraMessage;
+use crate::ros::args::NodeArgs;
+use crate::ros::dds::{create_topic, DdsError};
 use crate::ros::msgs::grid_map_msgs::GridMap;
 use crate::ros::msgs::sensor_msgs::{CameraInfo, CompressedImage, Image, PointCloud2};
 use crate::ros::msgs::tf2_msgs::TFMessage;

@@ -1,9 +1,9 @@
-//! The ROS 2 node `interaction_transformer` (`itx node --ros-args ...`): a thin shell that wires
-//! DDS topics to the [`Frontend`] and an [`ActorPredictor`], over `ros2-client` (no ROS
-//! installation needed), in the domain `ROS_DOMAIN_ID` names.
+//! The ROS 2 node `interaction_transformer` (`itx node --ros-args ...`): a thin driver that
+//! wires DDS topics to the [`Pipeline`] (front end, cameras and an [`ActorPredictor`]), over
+//! `ros2-client` (no ROS installation needed), in the domain `ROS_DOMAIN_ID` names.
 //!
 //! Two threads: the DDS task receives every input and publishes every output; the worker owns
-//! the front end and the model. Sweeps cross in a newest-wins slot, so when a frame takes
+//! the pipeline. Sweeps cross in a newest-wins slot, so when a frame takes
 //! longer than the sweep period the waiting sweep is replaced (and counted) instead of queued.
 //! Topics, types, QoS and frames are listed in [`topics`].
 //!
@@ -12,21 +12,16 @@
 //! counted; malformed or undecodable messages → logged (rate-limited) and counted. Every
 //! counter is on `/diagnostics`.
 
-mod cameras;
-mod dds;
 mod diagnostics;
 mod inbox;
 mod inputs;
-mod markers;
-mod objects;
-mod outputs;
 mod params;
-mod predictor;
+mod publishers;
 mod rate_limit;
-mod ros_args;
 pub mod topics;
 mod worker;
 
+use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -39,22 +34,18 @@ use tracing::{info, warn};
 
 use crate::bev::voxelizer::InvalidConfig;
 use crate::config::ConfigError;
-use crate::frontend::Frontend;
 use crate::inference::{default_device, ModelError, TrainedModel};
+use crate::pipeline::{ActorPredictor, Pipeline, PipelineConfig};
+use crate::ros::args::{NodeArgs, RosArgsError};
+use crate::ros::dds::{context_from_env, DdsError};
 use crate::shutdown::ShutdownSignal;
 
-pub use dds::{context_from_env, create_topic, message_type_name, DdsError};
 pub use diagnostics::NodeCounters;
-pub use objects::{object_uuid, predicted_objects};
-pub use outputs::{model_outputs, ModelOutputs};
 pub use params::{CameraTransport, NodeConfig, NodeSettings};
-pub use predictor::{ActorPredictor, CameraView, PredictError};
-pub use ros_args::{NodeArgs, RosArgsError, DEFAULT_NODE_NAME};
 
-use cameras::CameraStore;
 use inbox::Inbox;
 use inputs::{Input, Subscriptions};
-use outputs::Publishers;
+use publishers::Publishers;
 use rate_limit::RateLimit;
 use worker::{SweepJob, Worker};
 
@@ -81,19 +72,23 @@ pub enum NodeError {
     },
 }
 
-/// Runs the node until SIGINT or SIGTERM with the weights `node.weights` names; without the
-/// file the front end runs alone (debug topics and `/diagnostics`, no `~/output/*`). Use
-/// [`run_node_with`] to plug in another model.
+/// Runs the node until SIGINT or SIGTERM with the weights `node.weights` names, on the BEV
+/// input they were trained on; without the file the front end runs alone (debug topics and
+/// `/diagnostics`, no `~/output/*`). Use [`run_node_with`] to plug in another model.
 pub fn run_node(args: NodeArgs) -> Result<(), NodeError> {
     let shutdown = ShutdownSignal::install().map_err(|source| NodeError::Io {
         what: "install the signal handlers",
         source,
     })?;
-    let settings = NodeSettings::load(&args)?;
-    let predictor: Option<Box<dyn ActorPredictor>> = match settings.existing_weights() {
+    let mut settings = NodeSettings::load(&args)?;
+    let weights = settings.existing_weights().map(Path::to_owned);
+    let predictor: Option<Box<dyn ActorPredictor>> = match weights {
         Some(path) => {
-            let model = TrainedModel::load(path, &default_device())?;
-            model.check_perception(&settings.perception)?;
+            let model = TrainedModel::load(&path, &default_device())?;
+            match &settings.perception {
+                Some(configured) => model.check_perception(configured)?,
+                None => settings.perception = Some(model.config().perception.clone()),
+            }
             info!(weights = %path.display(), "model loaded");
             Some(Box::new(model))
         }
@@ -116,7 +111,14 @@ pub fn run_node_with(
     predictor: Option<Box<dyn ActorPredictor>>,
     stop: impl Fn() -> bool,
 ) -> Result<NodeCounters, NodeError> {
-    let frontend = Frontend::new(settings.perception.clone())?;
+    let pipeline = Pipeline::new(
+        PipelineConfig {
+            perception: settings.perception.clone().unwrap_or_default(),
+            cameras: settings.node.cameras.clone(),
+            camera_tolerance_s: settings.node.camera_tolerance_s,
+        },
+        predictor,
+    )?;
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_time()
         .build()
@@ -131,7 +133,7 @@ pub fn run_node_with(
         .new_node(node_name, NodeOptions::new().enable_rosout(true))
         .map_err(|e| DdsError::create(format!("node `{}`", args.fully_qualified_name()), e))?;
     let subscriptions = Subscriptions::create(&mut node, args, &settings.node)?;
-    let publishers = Publishers::create(&mut node, args, predictor.is_some())?;
+    let publishers = Publishers::create(&mut node, args, pipeline.has_model())?;
     let spinner = node
         .spinner()
         .map_err(|e| DdsError::create("the node's spinner", e))?;
@@ -146,9 +148,7 @@ pub fn run_node_with(
     let undecodable = Arc::new(AtomicU64::new(0));
     let (output_tx, mut output_rx) = mpsc::channel(16);
     let worker = Worker {
-        frontend,
-        cameras: CameraStore::new(&settings.node.cameras),
-        predictor,
+        pipeline,
         config: settings.node.clone(),
         node_fqn: args.fully_qualified_name(),
         inbox: Arc::clone(&inbox),

@@ -1,14 +1,15 @@
-//! The node's deployment parameters (the `node` section), apart from the model-tied `bev` and
-//! `sweeps` sections, which live in the parameter file that belongs with the weights and which
-//! `node.perception_params` names (Autoware keeps `*.param.yaml` and the ML package apart the
-//! same way: the weights and the BEV layout they were trained on must not drift).
+//! The node's deployment parameters (the `node` section). The model-tied `bev` and `sweeps`
+//! settings come with the weights (their `config.json`), so the BEV layout they were trained on
+//! cannot drift; `node.perception_params` may name a parameter file with those sections, which
+//! must then match the weights (Autoware keeps `*.param.yaml` and the ML package apart the same
+//! way).
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::ros_args::NodeArgs;
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
+use crate::ros::args::NodeArgs;
 
 /// Which image message the cameras publish.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -27,8 +28,9 @@ pub enum CameraTransport {
 pub struct NodeConfig {
     /// Model weights; when the file is absent the node runs the front end only.
     pub weights: PathBuf,
-    /// The parameter file with the model-tied `bev` and `sweeps` sections.
-    pub perception_params: PathBuf,
+    /// A parameter file with `bev` and `sweeps` sections; empty: the weights' own. With weights
+    /// it must match them; without, it configures the front end alone.
+    pub perception_params: Option<PathBuf>,
     /// Camera names; each subscribes `~/input/camera/<name>/{image,camera_info}`. Empty:
     /// LiDAR only.
     pub cameras: Vec<String>,
@@ -47,7 +49,7 @@ impl Default for NodeConfig {
     fn default() -> Self {
         Self {
             weights: "weights/compact/model.bpk".into(),
-            perception_params: "params/compact.param.yaml".into(),
+            perception_params: None,
             cameras: vec![],
             camera_transport: CameraTransport::Raw,
             camera_tolerance_s: 0.05,
@@ -108,12 +110,14 @@ impl NodeConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeSettings {
     pub node: NodeConfig,
-    pub perception: PerceptionConfig,
+    /// From `node.perception_params`; `None`: the weights' own (the default front end
+    /// without weights).
+    pub perception: Option<PerceptionConfig>,
 }
 
 impl NodeSettings {
     /// Reads the `--params-file` (if any) and `-p` overrides, then the perception file the
-    /// `node` section names (with the same overrides on top), and validates both.
+    /// `node` section names, if any (with the same overrides on top), and validates both.
     pub fn load(args: &NodeArgs) -> Result<Self, ConfigError> {
         let mut params = match &args.params_file {
             Some(path) => RosParams::from_file(path, &args.node_name)?,
@@ -122,10 +126,14 @@ impl NodeSettings {
         apply_overrides(&mut params, &args.param_overrides)?;
         let node: NodeConfig = params.section("node")?;
         node.validate()?;
-        let mut perception_params =
-            RosParams::from_file(&node.perception_params, PerceptionConfig::NODE_NAME)?;
-        apply_overrides(&mut perception_params, &args.param_overrides)?;
-        let perception = PerceptionConfig::from_params(&perception_params)?;
+        let perception = match &node.perception_params {
+            Some(path) => {
+                let mut params = RosParams::from_file(path, PerceptionConfig::NODE_NAME)?;
+                apply_overrides(&mut params, &args.param_overrides)?;
+                Some(PerceptionConfig::from_params(&params)?)
+            }
+            None => None,
+        };
         Ok(Self { node, perception })
     }
 
@@ -175,7 +183,7 @@ mod tests {
             settings.node.weights,
             PathBuf::from("weights/compact/model.bpk")
         );
-        assert_eq!(settings.perception.bev.max_sweeps, 3);
+        assert_eq!(settings.perception.unwrap().bev.max_sweeps, 3);
         assert_eq!(
             settings.node.diagnostics_period_s,
             NodeConfig::default().diagnostics_period_s

@@ -21,7 +21,7 @@
 //! `base_link`, stamped with the sweep's stamp. The map arrives in its own frame and is placed
 //! with TF. `~/output/*` are published only with a model (never invented outputs), all three
 //! for every frame with the same header; `~/output/objects` carries the actors as Autoware
-//! `PredictedObjects` (mapping: [`super::predicted_objects`]). Inference runs only while at least one of them
+//! `PredictedObjects` (mapping: [`crate::pipeline::predicted_objects`]). Inference runs only while at least one of them
 //! has a subscriber.
 //!
 //! A best-effort input matches reliable and best-effort publishers alike; the reliable inputs
@@ -41,9 +41,9 @@ pub const POINTCLOUD: &str = "~/input/pointcloud";
 pub const MAP: &str = "~/input/map";
 pub const TF: &str = "/tf";
 pub const TF_STATIC: &str = "/tf_static";
-pub const ACTORS: &str = "~/output/actors";
-pub const OBJECTS: &str = "~/output/objects";
-pub const MARKERS: &str = "~/output/markers";
+pub use crate::pipeline::{
+    ACTORS_TOPIC as ACTORS, MARKERS_TOPIC as MARKERS, OBJECTS_TOPIC as OBJECTS,
+};
 pub const PROCESSING_TIME: &str = "~/debug/processing_time_ms";
 pub const PIPELINE_LATENCY: &str = "~/debug/pipeline_latency_ms";
 pub const DIAGNOSTICS: &str = "/diagnostics";

@@ -1,6 +1,6 @@
-//! The worker thread: applies TF, map and camera updates to the front end, turns the newest
-//! sweep into a BEV frame, runs the model when someone listens, and hands the results to the
-//! DDS side for publishing. It runs off the DDS thread so a slow frame never stalls reception.
+//! The worker thread: hands TF, map and camera updates and the newest sweep to the
+//! [`Pipeline`] (the model runs only when someone listens), and the results to the DDS side
+//! for publishing. It runs off the DDS thread so a slow frame never stalls reception.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -10,20 +10,15 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use tokio::sync::mpsc;
 use tracing::{info, warn};
 
-use super::cameras::{CameraMessage, CameraStore};
 use super::diagnostics::{diagnostic_array, Health, NodeCounters};
 use super::inbox::Inbox;
-use super::outputs::{model_outputs, ModelOutputs};
 use super::params::NodeConfig;
-use super::predictor::ActorPredictor;
 use super::rate_limit::RateLimit;
-use crate::frontend::Frontend;
+use crate::pipeline::{CameraMessage, ModelOutputs, Pipeline};
 use crate::ros::msgs::builtin_interfaces::Time;
 use crate::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use crate::ros::msgs::grid_map_msgs::GridMap;
-use crate::ros::msgs::interaction_transformer_msgs::PredictedActors;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
-use crate::ros::msgs::std_msgs::Header;
 use crate::ros::msgs::tf2_msgs::TFMessage;
 
 /// A TF, map or camera message for the front end, in arrival order.
@@ -72,9 +67,7 @@ pub enum Output {
 
 /// The worker's state.
 pub struct Worker {
-    pub frontend: Frontend,
-    pub cameras: CameraStore,
-    pub predictor: Option<Box<dyn ActorPredictor>>,
+    pub pipeline: Pipeline,
     pub config: NodeConfig,
     pub node_fqn: String,
     pub inbox: Arc<Inbox<StateUpdate, SweepJob>>,
@@ -161,7 +154,7 @@ impl Worker {
 
     fn counters(&self, run: &mut Run) -> NodeCounters {
         let drops = self.inbox.drops();
-        run.counters.frontend = self.frontend.counters();
+        run.counters.frontend = self.pipeline.frontend().counters();
         run.counters.sweeps_superseded = drops.sweeps_superseded;
         run.counters.input_queue_overflows = drops.state_overflow;
         run.counters.undecodable_samples = self.undecodable_samples.load(Ordering::Relaxed);
@@ -171,8 +164,8 @@ impl Worker {
     fn report(&self, run: &mut Run) -> DiagnosticArray {
         let counters = self.counters(run);
         let health = Health {
-            has_model: self.predictor.is_some(),
-            has_map: self.frontend.has_map(),
+            has_model: self.pipeline.has_model(),
+            has_map: self.pipeline.frontend().has_map(),
             last_processing_time_ms: run.last_processing_time_ms,
         };
         diagnostic_array(&self.node_fqn, wall_clock_now(), &counters, health)
@@ -181,16 +174,16 @@ impl Worker {
     fn apply(&mut self, update: StateUpdate, run: &mut Run) {
         match update {
             StateUpdate::Tf { msg, is_static } => {
-                if let Err(e) = self.frontend.on_tf(&msg, is_static) {
+                if let Err(e) = self.pipeline.on_tf(&msg, is_static) {
                     run.warn("tf", e);
                 }
             }
-            StateUpdate::Map(msg) => match self.frontend.on_grid_map(&msg) {
+            StateUpdate::Map(msg) => match self.pipeline.on_grid_map(&msg) {
                 Ok(()) => info!(frame = msg.header.frame_id, "map received"),
                 Err(e) => run.warn("map", e),
             },
             StateUpdate::Camera { index, message } => {
-                if let Err(e) = self.cameras.on_message(index, message) {
+                if let Err(e) = self.pipeline.on_camera(index, message) {
                     run.counters.camera_errors += 1;
                     run.warn("camera", e);
                 }
@@ -200,47 +193,36 @@ impl Worker {
 
     fn process(&mut self, job: SweepJob, run: &mut Run) -> Option<FrameOutput> {
         let started = Instant::now();
-        let base_frame = self.frontend.config().sweeps.base_frame.clone();
-        let frame = match self.frontend.on_point_cloud(&job.msg) {
-            Ok(frame) => frame,
+        let has_model = self.pipeline.has_model();
+        let outputs = match self.pipeline.on_sweep(&job.msg, job.outputs_subscribed) {
+            Ok(outputs) => outputs,
             Err(e) => {
                 run.warn("sweep skipped", e);
                 return None;
             }
         };
-        if !frame.map_used {
+        if !outputs.frame.map_used {
             run.warn(
                 "no map",
                 "map channels are zero (no map yet, or no transform to it)",
             );
         }
-        let stamp = Time::from_nanos(frame.stamp_ns);
-        let predictions = match self.predictor.as_mut() {
-            None => None,
-            Some(_) if !job.outputs_subscribed => {
-                run.counters.predictions_skipped_unsubscribed += 1;
+        let stamp = Time::from_nanos(outputs.frame.stamp_ns);
+        let predictions = match outputs.prediction {
+            None => {
+                if has_model {
+                    run.counters.predictions_skipped_unsubscribed += 1;
+                }
                 None
             }
-            Some(predictor) => {
-                let tolerance_ns = (self.config.camera_tolerance_s * 1e9) as i64;
-                let cameras = self.cameras.near(frame.stamp_ns, tolerance_ns);
-                match predictor.predict(&frame, &cameras) {
-                    Ok(actors) => {
-                        run.counters.predictions += 1;
-                        Some(model_outputs(PredictedActors {
-                            header: Header {
-                                stamp,
-                                frame_id: base_frame,
-                            },
-                            actors,
-                        }))
-                    }
-                    Err(e) => {
-                        run.counters.prediction_errors += 1;
-                        run.warn("prediction", e);
-                        None
-                    }
-                }
+            Some(Ok(prediction)) => {
+                run.counters.predictions += 1;
+                Some(prediction.messages)
+            }
+            Some(Err(e)) => {
+                run.counters.prediction_errors += 1;
+                run.warn("prediction", e);
+                None
             }
         };
         let processing_time_ms = started.elapsed().as_secs_f64() * 1e3;

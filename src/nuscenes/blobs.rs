@@ -10,7 +10,8 @@ use std::path::Path;
 
 use super::database::{blob_size, read_bounded};
 use super::NuScenesError;
-use crate::ros::msgs::sensor_msgs::{CompressedImage, PointCloud2, PointField};
+use crate::pointcloud::encode::{encode_point_cloud, CloudFields, PointRecord};
+use crate::ros::msgs::sensor_msgs::{CompressedImage, PointCloud2};
 use crate::ros::msgs::std_msgs::Header;
 
 /// Bytes per point in a `.pcd.bin`.
@@ -19,8 +20,6 @@ const FILE_POINT_BYTES: u64 = 20;
 const MAX_POINT_FILE_BYTES: u64 = 64 << 20;
 /// Largest image read [bytes] (a 1600 × 900 JPEG is a few hundred kB).
 const MAX_IMAGE_BYTES: u64 = 32 << 20;
-/// Bytes per point in the cloud: x, y, z, intensity, ring, 2 bytes padding.
-const CLOUD_POINT_STEP: usize = 20;
 
 /// Checks a point file before anything is written: present, bounded, whole points.
 pub(crate) fn check_point_file(path: &Path) -> Result<(), NuScenesError> {
@@ -48,9 +47,7 @@ pub(crate) fn read_point_cloud(path: &Path, header: Header) -> Result<PointCloud
             len: bytes.len() as u64,
         });
     }
-    let points = bytes.len() / FILE_POINT_BYTES as usize;
-    let mut data = Vec::with_capacity(points * CLOUD_POINT_STEP);
-    let mut is_dense = true;
+    let mut records = Vec::with_capacity(bytes.len() / FILE_POINT_BYTES as usize);
     for (index, point) in bytes.chunks_exact(FILE_POINT_BYTES as usize).enumerate() {
         let float = |i: usize| f32::from_le_bytes(point[4 * i..4 * i + 4].try_into().unwrap());
         let ring = float(4);
@@ -61,34 +58,18 @@ pub(crate) fn read_point_cloud(path: &Path, header: Header) -> Result<PointCloud
                 value: ring,
             });
         }
-        is_dense &= (0..4).all(|i| float(i).is_finite());
-        data.extend_from_slice(&point[..16]);
-        data.extend_from_slice(&(ring.round() as u16).to_le_bytes());
-        data.extend_from_slice(&[0, 0]);
+        records.push(PointRecord {
+            xyz_m: [float(0), float(1), float(2)],
+            intensity: float(3),
+            ring: ring.round() as u16,
+            time_s: 0.0,
+        });
     }
-    let field = |name: &str, offset: u32, datatype: u8| PointField {
-        name: name.into(),
-        offset,
-        datatype,
-        count: 1,
+    let fields = CloudFields {
+        ring: true,
+        time: false,
     };
-    Ok(PointCloud2 {
-        header,
-        height: 1,
-        width: points as u32,
-        fields: vec![
-            field("x", 0, PointField::FLOAT32),
-            field("y", 4, PointField::FLOAT32),
-            field("z", 8, PointField::FLOAT32),
-            field("intensity", 12, PointField::FLOAT32),
-            field("ring", 16, PointField::UINT16),
-        ],
-        is_bigendian: false,
-        point_step: CLOUD_POINT_STEP as u32,
-        row_step: data.len() as u32,
-        data,
-        is_dense,
-    })
+    Ok(encode_point_cloud(header, records.into_iter(), fields))
 }
 
 /// The JPEG in `path`, unchanged, with `header`.

@@ -2,7 +2,6 @@
 //! each reference checked: a token that points to nothing is an error naming both ends.
 
 use std::collections::{HashMap, HashSet};
-use std::io::Read;
 use std::path::{Component, Path, PathBuf};
 
 use super::schema::{
@@ -10,6 +9,7 @@ use super::schema::{
     SampleAnnotation, SampleData, Scene, Sensor,
 };
 use super::NuScenesError;
+use crate::files;
 
 /// Largest JSON table read [bytes] (v1.0-trainval's largest, `sample_data`, is well below).
 const MAX_TABLE_BYTES: u64 = 1 << 30;
@@ -277,44 +277,12 @@ pub(crate) fn not_increasing<T: Record>(token: &str, field: &'static str) -> NuS
     }
 }
 
-/// Reads a whole file of at most `limit` bytes; the size is checked before allocating, and
-/// again while reading (the file may grow in between).
+/// A dataset file of at most `limit` bytes.
 pub(crate) fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, NuScenesError> {
-    let read_error = |source| NuScenesError::Read {
-        path: path.to_owned(),
-        source,
-    };
-    let size = blob_size(path, limit)?;
-    let mut bytes = Vec::with_capacity(size as usize);
-    std::fs::File::open(path)
-        .map_err(read_error)?
-        .take(limit + 1)
-        .read_to_end(&mut bytes)
-        .map_err(read_error)?;
-    if bytes.len() as u64 > limit {
-        return Err(NuScenesError::TooLarge {
-            path: path.to_owned(),
-            size: bytes.len() as u64,
-            limit,
-        });
-    }
-    Ok(bytes)
+    Ok(files::read_bytes(path, limit, "dataset file")?)
 }
 
 /// The size of the file at `path`, which must exist and hold at most `limit` bytes.
 pub(crate) fn blob_size(path: &Path, limit: u64) -> Result<u64, NuScenesError> {
-    let size = std::fs::metadata(path)
-        .map_err(|source| NuScenesError::Read {
-            path: path.to_owned(),
-            source,
-        })?
-        .len();
-    if size > limit {
-        return Err(NuScenesError::TooLarge {
-            path: path.to_owned(),
-            size,
-            limit,
-        });
-    }
-    Ok(size)
+    Ok(files::checked_size(path, limit, "dataset file")?)
 }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use thiserror::Error;
 
 use crate::bag::BagError;
+use crate::files::FileError;
 
 /// Errors of the loader and the converter; each names the table, file or token at fault.
 #[derive(Debug, Error)]
@@ -77,4 +78,19 @@ pub enum NuScenesError {
     InvalidConfig(String),
     #[error("writing the bag: {0}")]
     Bag(#[from] BagError),
+}
+
+impl From<FileError> for NuScenesError {
+    fn from(e: FileError) -> Self {
+        match e {
+            FileError::Io { path, source } => Self::Read { path, source },
+            FileError::TooLarge {
+                path, size, limit, ..
+            } => Self::TooLarge { path, size, limit },
+            FileError::NotText { path, .. } => Self::Read {
+                path,
+                source: std::io::Error::from(std::io::ErrorKind::InvalidData),
+            },
+        }
+    }
 }

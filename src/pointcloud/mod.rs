@@ -14,6 +14,7 @@
 //! Each may have any numeric datatype but must be a scalar (`count == 1`). A point whose
 //! position, intensity or time is NaN or infinite is dropped and counted in [`DecodeStats`].
 
+pub mod encode;
 mod error;
 mod layout;
 

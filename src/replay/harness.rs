@@ -1,11 +1,10 @@
 //! The bag-replay harness behind `itx replay BAG…`: every bag goes message by message, in
-//! recorded order, through the node's own pipeline — the [`Frontend`], the model behind
-//! [`ActorPredictor`], the output messages of [`model_outputs`] — as fast as the machine goes
-//! and deterministically. What comes out can be recorded to a new bag (with the inputs if
+//! recorded order, through the node's own [`Pipeline`] — front end, model, output messages —
+//! as fast as the machine goes and deterministically. What comes out can be recorded to a new bag (with the inputs if
 //! asked), scored against the bag's `/ground_truth/actors` with the [`metrics`] module and
 //! drawn to PNGs; the summary gives frames, per-frame latency and the metrics.
 //!
-//! Each bag starts a fresh front end (bags are separate drives); the recorded outputs carry
+//! Each bag restarts the pipeline (bags are separate drives); the recorded outputs carry
 //! the log time of the sweep they answer, so they interleave with the inputs as a live
 //! recording of the node would, minus the processing delay.
 //!
@@ -14,7 +13,7 @@
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use ros2_client::qos::Durability;
@@ -24,21 +23,19 @@ use tracing::warn;
 
 use super::{pointcloud_topic, replay_bag, ReplayError, ReplaySink};
 use crate::bag::{BagError, BagMessage, BagReader, BagWriter};
+use crate::bench::Percentiles;
 use crate::bev::voxelizer::InvalidConfig;
-use crate::config::PerceptionConfig;
+use crate::bev::VoxelizerConfig;
 use crate::evaluation::{frame_eval, ground_truth_in_base};
-use crate::frontend::{BevFrame, Frontend, FrontendCounters};
+use crate::frontend::{BevFrame, FrontendCounters};
 use crate::metrics::{EvalActor, EvalConfig, Evaluator, MetricsError, Report};
-use crate::model::bench::Percentiles;
-use crate::node::{model_outputs, ActorPredictor, ModelOutputs, NodeArgs, PredictError};
+use crate::model::ActorForecast;
+use crate::pipeline::{Pipeline, SweepOutputs, ACTORS_TOPIC, MARKERS_TOPIC, OBJECTS_TOPIC};
 use crate::player::topic_qos;
 use crate::render::RenderError;
 use crate::render::{render_frame, FrameOverlay};
-use crate::ros::msgs::builtin_interfaces::Time;
-use crate::ros::msgs::interaction_transformer_msgs::{
-    GroundTruthActors, PredictedActor, PredictedActors,
-};
-use crate::ros::msgs::std_msgs::Header;
+use crate::ros::args::NodeArgs;
+use crate::ros::msgs::interaction_transformer_msgs::GroundTruthActors;
 use crate::ros::msgs::RosMessage;
 use crate::shutdown::ShutdownSignal;
 use crate::sim::topics::GROUND_TRUTH;
@@ -118,11 +115,10 @@ pub struct HarnessSummary {
     pub stopped_early: bool,
 }
 
-/// Replays `bags` through the front end configured by `perception` and `model`.
+/// Replays `bags` through `pipeline`, restarted for each bag.
 pub fn run(
     bags: &[PathBuf],
-    perception: &PerceptionConfig,
-    model: &mut dyn ActorPredictor,
+    pipeline: &mut Pipeline,
     options: &HarnessOptions,
     shutdown: Option<&ShutdownSignal>,
 ) -> Result<HarnessSummary, HarnessError> {
@@ -155,9 +151,8 @@ pub fn run(
         })?;
     }
     let mut state = Harness {
-        model,
         options,
-        perception,
+        bev: pipeline.frontend().config().bev.clone(),
         outputs_namespace: NodeArgs::default(),
         recorder: options
             .record
@@ -185,10 +180,10 @@ pub fn run(
             .filter(|t| topic_qos(t).durability == Durability::TransientLocal)
             .map(|t| t.name.clone())
             .collect();
-        let mut frontend = Frontend::new(perception.clone())?;
+        pipeline.restart()?;
         let replay = replay_bag(
             reader,
-            &mut frontend,
+            pipeline,
             options.pointcloud_topic.as_deref(),
             options.max_frames,
             shutdown,
@@ -225,17 +220,17 @@ pub fn run(
 
 /// The replay's state, fed by [`replay_bag`] through [`ReplaySink`].
 struct Harness<'a> {
-    model: &'a mut dyn ActorPredictor,
     options: &'a HarnessOptions,
-    perception: &'a PerceptionConfig,
+    /// The BEV input, for the pictures.
+    bev: VoxelizerConfig,
     /// The node's default name, for the recorded topic names.
     outputs_namespace: NodeArgs,
     recorder: Option<BagWriter>,
     /// Input topics recorded as latched.
     latched_inputs: Vec<String>,
     latencies_s: Vec<f64>,
-    /// Predicted actors by sweep stamp [ns], waiting for their ground truth.
-    pending_frames: BTreeMap<i64, Vec<PredictedActor>>,
+    /// Forecasts by sweep stamp [ns], waiting for their ground truth.
+    pending_frames: BTreeMap<i64, Vec<ActorForecast>>,
     /// Ground truth in `base_link` by stamp [ns], waiting for its frame.
     pending_truth: BTreeMap<i64, Vec<EvalActor>>,
     evaluator: Evaluator,
@@ -247,17 +242,6 @@ struct Harness<'a> {
 }
 
 impl Harness<'_> {
-    fn predict(&mut self, frame: &BevFrame<'_>) -> Result<ModelOutputs, PredictError> {
-        let actors = self.model.predict(frame, &[])?;
-        Ok(model_outputs(PredictedActors {
-            header: Header {
-                stamp: Time::from_nanos(frame.stamp_ns),
-                frame_id: self.perception.sweeps.base_frame.clone(),
-            },
-            actors,
-        }))
-    }
-
     fn record<T: RosMessage>(&mut self, name: &str, log_time_ns: i64, message: &T) {
         let Some(recorder) = self.recorder.as_mut() else {
             return;
@@ -277,7 +261,7 @@ impl Harness<'_> {
         }
     }
 
-    fn render(&mut self, frame: &BevFrame<'_>, actors: &[PredictedActor]) {
+    fn render(&mut self, frame: &BevFrame<'_>, actors: &[ActorForecast]) {
         let Some(dir) = self.options.render_dir.as_deref() else {
             return;
         };
@@ -286,7 +270,7 @@ impl Harness<'_> {
         }
         let truth = self.pending_truth.get(&frame.stamp_ns).map(Vec::as_slice);
         let overlay = FrameOverlay::new(actors, truth.unwrap_or(&[]));
-        let image = match render_frame(frame.tensor, &self.perception.bev, &overlay) {
+        let image = match render_frame(frame.tensor, &self.bev, &overlay) {
             Ok(image) => image,
             Err(e) => {
                 self.error.get_or_insert(e.into());
@@ -322,7 +306,7 @@ impl Harness<'_> {
         }
     }
 
-    fn on_ground_truth(&mut self, frontend: &Frontend, message: &BagMessage) {
+    fn on_ground_truth(&mut self, pipeline: &Pipeline, message: &BagMessage) {
         let truth: GroundTruthActors = match message.decode() {
             Ok(truth) => truth,
             Err(e) => {
@@ -331,11 +315,12 @@ impl Harness<'_> {
             }
         };
         let stamp_ns = truth.header.stamp.as_nanos();
-        let sweeps = &self.perception.sweeps;
-        let base_from_truth =
-            frontend
-                .tf()
-                .lookup(&sweeps.base_frame, &truth.header.frame_id, stamp_ns);
+        let frontend = pipeline.frontend();
+        let base_from_truth = frontend.tf().lookup(
+            &frontend.config().sweeps.base_frame,
+            &truth.header.frame_id,
+            stamp_ns,
+        );
         let actors = match base_from_truth {
             Ok(base_from_truth) => ground_truth_in_base(&truth, &base_from_truth, stamp_ns),
             Err(e) => {
@@ -355,37 +340,38 @@ impl Harness<'_> {
 }
 
 impl ReplaySink for Harness<'_> {
-    fn frame(&mut self, message: &BagMessage, frame: &BevFrame<'_>, built_in: Duration) {
+    fn sweep(&mut self, message: &BagMessage, outputs: SweepOutputs<'_>, elapsed: Duration) {
         self.summary.frames += 1;
         self.bar.inc(1);
-        let started = Instant::now();
-        let outputs = match self.predict(frame) {
-            Ok(outputs) => outputs,
-            Err(e) => {
+        let frame = outputs.frame;
+        let prediction = match outputs.prediction {
+            Some(Ok(prediction)) => prediction,
+            Some(Err(e)) => {
                 self.summary.prediction_errors += 1;
                 warn!("frame at {} ns: {e}", frame.stamp_ns);
                 return;
             }
+            None => return,
         };
-        self.latencies_s
-            .push((built_in + started.elapsed()).as_secs_f64());
-        self.summary.actors_published += outputs.actors.actors.len() as u64;
+        self.latencies_s.push(elapsed.as_secs_f64());
+        let messages = &prediction.messages;
+        self.summary.actors_published += messages.actors.actors.len() as u64;
         let log_time_ns = message.log_time_ns;
-        self.record(crate::node::topics::ACTORS, log_time_ns, &outputs.actors);
-        self.record(crate::node::topics::OBJECTS, log_time_ns, &outputs.objects);
-        self.record(crate::node::topics::MARKERS, log_time_ns, &outputs.markers);
-        self.render(frame, &outputs.actors.actors);
+        self.record(ACTORS_TOPIC, log_time_ns, &messages.actors);
+        self.record(OBJECTS_TOPIC, log_time_ns, &messages.objects);
+        self.record(MARKERS_TOPIC, log_time_ns, &messages.markers);
+        self.render(&frame, &prediction.forecasts);
         if self.options.evaluate {
             insert_bounded(
                 &mut self.pending_frames,
                 frame.stamp_ns,
-                outputs.actors.actors,
+                prediction.forecasts,
             );
             self.try_evaluate(frame.stamp_ns);
         }
     }
 
-    fn message(&mut self, frontend: &Frontend, message: &BagMessage) {
+    fn message(&mut self, pipeline: &Pipeline, message: &BagMessage) {
         if self.options.record_inputs {
             if let Some(recorder) = self.recorder.as_mut() {
                 if self.latched_inputs.iter().any(|t| **t == *message.topic) {
@@ -405,7 +391,7 @@ impl ReplaySink for Harness<'_> {
             && *message.topic == *GROUND_TRUTH
             && *message.type_name == *GroundTruthActors::TYPE_NAME
         {
-            self.on_ground_truth(frontend, message);
+            self.on_ground_truth(pipeline, message);
         }
     }
 }

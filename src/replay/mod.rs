@@ -1,6 +1,6 @@
-//! Feeding a recorded bag through the [`Frontend`], message by message in log-time order,
+//! Feeding a recorded bag through the [`Pipeline`], message by message in log-time order,
 //! deterministically and as fast as the machine goes ([`replay_bag`]), and the harness that
-//! runs the node's model on it and records, scores and draws what comes out ([`harness`]).
+//! runs it with the node's model and records, scores and draws what comes out ([`harness`]).
 
 pub mod harness;
 
@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 use tracing::warn;
 
 use crate::bag::{BagError, BagMessage, BagReader};
-use crate::frontend::{BevFrame, Frontend, FrontendCounters};
+use crate::frontend::{BevFrame, FrontendCounters};
+use crate::pipeline::{Pipeline, SweepOutputs};
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::RosMessage;
 use crate::shutdown::ShutdownSignal;
@@ -37,24 +38,24 @@ pub enum ReplayError {
     NotAPointCloud { topic: String, actual: String },
 }
 
-/// What a replay hands on: every BEV frame, and every message (the ones the front end uses
-/// too, after it has used them).
+/// What a replay hands on: what every sweep produced, and every message (the ones the
+/// pipeline uses too, after it has used them).
 pub trait ReplaySink {
-    /// A frame built from the sweep `message` of the driving point-cloud topic, which took
-    /// `built_in` to decode and voxelize.
-    fn frame(&mut self, message: &BagMessage, frame: &BevFrame<'_>, built_in: Duration);
+    /// What [`Pipeline::on_sweep`] made of the sweep `message` of the driving point-cloud
+    /// topic, `elapsed` after handing it its CDR bytes.
+    fn sweep(&mut self, message: &BagMessage, outputs: SweepOutputs<'_>, elapsed: Duration);
 
-    /// Any message, after the front end has seen it (and after [`ReplaySink::frame`] for a
-    /// sweep); `frontend` gives the TF state as of this message.
-    fn message(&mut self, _frontend: &Frontend, _message: &BagMessage) {}
+    /// Any message, after the pipeline has seen it (and after [`ReplaySink::sweep`] for a
+    /// sweep); `pipeline` gives the TF state as of this message.
+    fn message(&mut self, _pipeline: &Pipeline, _message: &BagMessage) {}
 }
 
 /// A sink that only wants the frames.
 struct FrameSink<F>(F);
 
 impl<F: FnMut(&BevFrame<'_>)> ReplaySink for FrameSink<F> {
-    fn frame(&mut self, _message: &BagMessage, frame: &BevFrame<'_>, _built_in: Duration) {
-        (self.0)(frame);
+    fn sweep(&mut self, _message: &BagMessage, outputs: SweepOutputs<'_>, _elapsed: Duration) {
+        (self.0)(&outputs.frame);
     }
 }
 
@@ -84,12 +85,12 @@ pub fn pointcloud_topic(
     }
 }
 
-/// Replays `reader` into `frontend`, handing `sink` every BEV frame built from
-/// `pointcloud_topic` (default: the bag's first PointCloud2 topic), up to `max_frames`, and
-/// every message.
+/// Replays `reader` into `pipeline` (which predicts if it has a model), handing `sink` what
+/// every sweep of `pointcloud_topic` (default: the bag's first PointCloud2 topic) produced, up
+/// to `max_frames`, and every message.
 pub fn replay_bag(
     reader: &BagReader,
-    frontend: &mut Frontend,
+    pipeline: &mut Pipeline,
     pointcloud_topic: Option<&str>,
     max_frames: Option<u64>,
     shutdown: Option<&ShutdownSignal>,
@@ -112,14 +113,14 @@ pub fn replay_bag(
         let is_sweep = *message.topic == *topic;
         if !is_sweep && &*message.type_name == PointCloud2::TYPE_NAME {
             // Another LiDAR: not the one this replay drives.
-            sink.message(frontend, &message);
+            sink.message(pipeline, &message);
             continue;
         }
         let started = Instant::now();
-        match frontend.on_cdr(&message.topic, &message.type_name, &message.data) {
-            Ok(Some(frame)) => {
+        match pipeline.on_cdr(&message.topic, &message.type_name, &message.data, true) {
+            Ok(Some(outputs)) => {
                 summary.frames += 1;
-                sink.frame(&message, &frame, started.elapsed());
+                sink.sweep(&message, outputs, started.elapsed());
             }
             Ok(None) => {}
             Err(e) => warn!(
@@ -128,16 +129,16 @@ pub fn replay_bag(
                 "skipped: {e}"
             ),
         }
-        sink.message(frontend, &message);
+        sink.message(pipeline, &message);
     }
-    summary.counters = frontend.counters();
+    summary.counters = pipeline.frontend().counters();
     Ok(summary)
 }
 
 /// [`replay_bag`] for a caller that only wants the frames.
 pub fn replay_frames(
     reader: &BagReader,
-    frontend: &mut Frontend,
+    pipeline: &mut Pipeline,
     pointcloud_topic: Option<&str>,
     max_frames: Option<u64>,
     shutdown: Option<&ShutdownSignal>,
@@ -146,7 +147,7 @@ pub fn replay_frames(
     let mut sink = FrameSink(on_frame);
     replay_bag(
         reader,
-        frontend,
+        pipeline,
         pointcloud_topic,
         max_frames,
         shutdown,

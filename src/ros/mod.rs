@@ -1,4 +1,7 @@
-//! ROS 2 interface: message types and their CDR encoding.
+//! ROS 2 interface: message types and their CDR encoding, the `--ros-args` command line with
+//! ROS name resolution, and joining DDS the ROS 2 way (shared by the node and the bag player).
 
+pub mod args;
 pub mod cdr;
+pub mod dds;
 pub mod msgs;

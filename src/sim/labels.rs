@@ -91,9 +91,7 @@ impl LabelConfig {
             let z = input.world.ground_z_m(f.x_m, f.y_m) + spec.size_m.z / 2.0;
             actors.push(GroundTruthActor {
                 track_id: i as u32,
-                classification: ActorClass {
-                    value: spec.class.actor_class(),
-                },
+                classification: ActorClass::of(Some(spec.class)),
                 pose: Pose {
                     position: Point {
                         x: f.x_m,

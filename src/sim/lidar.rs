@@ -11,7 +11,8 @@ use rand::Rng;
 
 use super::noise::gaussian;
 use super::scene::{Owner, Scene};
-use crate::ros::msgs::sensor_msgs::{PointCloud2, PointField};
+use crate::pointcloud::encode::{encode_point_cloud, CloudFields, PointRecord};
+use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::std_msgs::Header;
 
 /// Sensor parameters.
@@ -130,42 +131,18 @@ impl LidarConfig {
     }
 }
 
-/// Byte layout of a published point: x, y, z, intensity (float32), ring (uint16), time (float32).
-const POINT_STEP: usize = 24;
-
-/// The sweep as `sensor_msgs/PointCloud2` (`header.stamp` is the sweep start).
+/// The sweep as `sensor_msgs/PointCloud2` with x, y, z, intensity, ring and time
+/// (`header.stamp` is the sweep start).
 pub fn to_point_cloud(points: &[LidarPoint], header: Header) -> PointCloud2 {
-    let field = |name: &str, offset: u32, datatype: u8| PointField {
-        name: name.into(),
-        offset,
-        datatype,
-        count: 1,
+    let records = points.iter().map(|p| PointRecord {
+        xyz_m: p.xyz_m,
+        intensity: p.intensity,
+        ring: p.ring,
+        time_s: p.time_s,
+    });
+    let fields = CloudFields {
+        ring: true,
+        time: true,
     };
-    let mut data = Vec::with_capacity(points.len() * POINT_STEP);
-    for p in points {
-        for v in p.xyz_m.iter().chain([&p.intensity]) {
-            data.extend_from_slice(&v.to_le_bytes());
-        }
-        data.extend_from_slice(&p.ring.to_le_bytes());
-        data.extend_from_slice(&[0, 0]);
-        data.extend_from_slice(&p.time_s.to_le_bytes());
-    }
-    PointCloud2 {
-        header,
-        height: 1,
-        width: points.len() as u32,
-        fields: vec![
-            field("x", 0, PointField::FLOAT32),
-            field("y", 4, PointField::FLOAT32),
-            field("z", 8, PointField::FLOAT32),
-            field("intensity", 12, PointField::FLOAT32),
-            field("ring", 16, PointField::UINT16),
-            field("time", 20, PointField::FLOAT32),
-        ],
-        is_bigendian: false,
-        point_step: POINT_STEP as u32,
-        row_step: (POINT_STEP * points.len()) as u32,
-        data,
-        is_dense: true,
-    }
+    encode_point_cloud(header, records, fields)
 }

@@ -4,6 +4,8 @@
 
 use nalgebra::{Vector2, Vector3};
 
+pub use crate::boxes::VehicleClass;
+
 /// A box of half extents `half_m` (along its heading, across, up), centred at `centre`,
 /// rotated `yaw_rad` about +z.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,27 +110,8 @@ impl OrientedBox {
     }
 }
 
-/// Vehicle classes, with the `interaction_transformer_msgs/ActorClass` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VehicleClass {
-    Car,
-    Van,
-    Truck,
-    Bus,
-}
-
+/// The simulator's size ranges per class.
 impl VehicleClass {
-    /// `ActorClass` value of the class.
-    pub fn actor_class(self) -> u8 {
-        use crate::ros::msgs::interaction_transformer_msgs::ActorClass;
-        match self {
-            Self::Car => ActorClass::CAR,
-            Self::Van => ActorClass::VAN,
-            Self::Truck => ActorClass::TRUCK,
-            Self::Bus => ActorClass::BUS,
-        }
-    }
-
     /// (min, max) of length, width and height [m]: European cars (3.6–5.0 m), panel vans,
     /// rigid trucks and 10–12.5 m city buses.
     pub fn size_ranges_m(self) -> [(f64, f64); 3] {

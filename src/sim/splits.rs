@@ -4,9 +4,9 @@
 //! |----------------|----------------|-------------------------------------------------|
 //! | `train`        | 0 ‥ 9 999      | every labelled frame                            |
 //! | `val`          | 10 000 ‥ 10 499 | every labelled frame                            |
-//! | `val-interact` | 10 000 ‥ 10 499 | frames picked by [`super::interact::interact_frames`] |
+//! | `val-interact` | 10 000 ‥ 10 499 | frames picked by [`crate::dataset::interact_frames`] |
 //! | `test`         | 20 000 ‥ 20 499 | every labelled frame                            |
-//! | `test-interact`| 20 000 ‥ 20 499 | frames picked by [`super::interact::interact_frames`] |
+//! | `test-interact`| 20 000 ‥ 20 499 | frames picked by [`crate::dataset::interact_frames`] |
 //!
 //! Scenarios use [`super::SimConfig`]'s defaults apart from the seed (20 s recorded after 20 s
 //! of warm-up, labels at 10 Hz). The gaps between ranges leave room to grow each split.

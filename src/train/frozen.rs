@@ -19,16 +19,16 @@ use std::path::Path;
 use burn::module::Module;
 use burn::tensor::{Device, Tensor, TensorData};
 
-use super::data::{stack, Example, ExampleBuilder};
 use super::{
     train_loop, RunOptions, StepData, StepLoss, TrainConfig, TrainError, TrainParams, TrainSummary,
     ValidationReport,
 };
+use crate::dataset::FrameSelection;
+use crate::dataset::{stack, Example, ExampleBuilder};
 use crate::inference::TrainedModel;
 use crate::model::network::{ActorSource, InteractionTransformerNet};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::{try_init_seeded, ActorLabel, Detection};
-use crate::sim::interact::FrameSelection;
 
 /// Largest feature cache (training and validation examples together) [bytes]: about 8 000
 /// compact examples, which a machine with 16 GiB of memory holds beside the rest of the run.
@@ -68,7 +68,7 @@ impl<'a> FrozenDetector<'a> {
             base.config().perception.clone(),
             settings,
         );
-        let model = &config.model;
+        let model = &config.description.model;
         let stride = model.detector.bev.output_stride;
         let feature_shape = [
             model.detector.bev.output_channels,
@@ -94,7 +94,7 @@ impl<'a> FrozenDetector<'a> {
                 return Err(e);
             }
         }
-        let builder = ExampleBuilder::new(config.perception.clone())?;
+        let builder = ExampleBuilder::new(config.description.perception.clone())?;
         let selection = config.train.frame_selection;
         let template = config.scene_template(frames);
         let net = base.net();
@@ -187,7 +187,8 @@ impl<'a> FrozenDetector<'a> {
         out_dir: &Path,
         options: RunOptions,
     ) -> Result<TrainSummary, TrainError> {
-        let saved = self.base.config().with_prediction_stage(
+        let saved = TrainConfig::with_prediction_stage(
+            self.base.config(),
             model.config().predictor.clone(),
             model.config().prediction_loss.clone(),
             self.settings.clone(),

@@ -3,13 +3,12 @@
 //! order per seed, a small validation each epoch, and burnpack checkpoints that resume at the
 //! same step with the same loss.
 //!
-//! Files in the output folder: `config.json` (the [`TrainConfig`], burn `Config` JSON, enough
-//! to rebuild the model), `model.bpk` (weights), `optimizer.bpk` (Adam moments) and
-//! `state.json` (the next step). Data: the first `train_scenes` seeds of
-//! [`Split::Train`] and the first `val_scenes` of [`Split::Val`], built in memory through the
-//! node's front end ([`data`]). Works on any backend: the caller picks the device.
+//! Files in the output folder: `config.json` (the [`TrainConfig`]: the [`ModelDescription`]
+//! inference reads, and the recipe), `model.bpk` (weights), `optimizer.bpk` (Adam moments) and
+//! `state.json` (the next step). Data: the first `train_scenes` seeds of [`Split::Train`] and
+//! the first `val_scenes` of [`Split::Val`], built in memory through the node's front end
+//! ([`crate::dataset`]). Works on any backend: the caller picks the device.
 
-pub mod data;
 mod frozen;
 pub mod params;
 mod validation;
@@ -18,7 +17,6 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use burn::config::Config;
 use burn::grad_clipping::GradientClippingConfig;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
@@ -30,13 +28,14 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
-use crate::inference::TrainedModel;
+use crate::dataset::FrameSelection;
+use crate::dataset::{stack, DataError, Example, ExampleBuilder};
+use crate::files::{self, FileError};
+use crate::inference::{TrainedModel, CONFIG_FILE};
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
-use crate::model::try_init_seeded;
-use crate::sim::interact::FrameSelection;
+use crate::model::{try_init_seeded, ModelDescription};
 use crate::sim::{SimConfig, Split};
-use data::{stack, DataError, Example, ExampleBuilder};
 pub use frozen::{FrozenDetector, MAX_CACHE_BYTES};
 pub use params::{ModelParams, ModelPreset, TrainParams};
 pub use validation::ValidationReport;
@@ -44,15 +43,51 @@ pub use validation::ValidationReport;
 /// Largest `state.json` read [bytes].
 const MAX_STATE_BYTES: u64 = 4096;
 
-/// Everything a training run needs; saved as `config.json` beside the weights.
-#[derive(Config, Debug)]
+/// Largest `config.json` read [bytes].
+const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// Everything a training run needs; saved as `config.json` beside the weights: the
+/// [`ModelDescription`] that loading the weights reads (its `model` and `perception` keys),
+/// and the recipe (`train`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrainConfig {
-    pub model: ModelConfig,
-    pub perception: PerceptionConfig,
+    #[serde(flatten)]
+    pub description: ModelDescription,
     pub train: TrainParams,
 }
 
 impl TrainConfig {
+    pub fn new(model: ModelConfig, perception: PerceptionConfig, train: TrainParams) -> Self {
+        Self {
+            description: ModelDescription { model, perception },
+            train,
+        }
+    }
+
+    /// A saved `config.json`.
+    pub fn load(path: &Path) -> Result<Self, TrainError> {
+        let text = files::read_text(path, MAX_CONFIG_BYTES, "training config")?;
+        serde_json::from_str(&text).map_err(|e| TrainError::Checkpoint {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })
+    }
+
+    /// The recipe the weights of `model` were trained with (its folder's `config.json`).
+    pub fn of_model(model: &TrainedModel) -> Result<Self, TrainError> {
+        Self::load(&model.folder().join(CONFIG_FILE))
+    }
+
+    /// Writes `config.json` (pretty JSON, as `itx train` always has).
+    pub fn save(&self, path: &Path) -> Result<(), TrainError> {
+        let io = |source| TrainError::Io {
+            path: path.to_owned(),
+            source,
+        };
+        let text = serde_json::to_string_pretty(self).map_err(|e| io(e.into()))?;
+        std::fs::write(path, text).map_err(io)
+    }
+
     /// From the `bev`, `sweeps`, `model` and `train` sections of a parameter file.
     pub fn from_params(params: &RosParams) -> Result<Self, ConfigError> {
         let (perception, model, train) = params::read_sections(params)?;
@@ -68,10 +103,10 @@ impl TrainConfig {
         Self::from_params(&RosParams::from_file(path, PerceptionConfig::NODE_NAME)?)
     }
 
-    /// This run's data and perception with another prediction stage and `train` settings: the
-    /// config of a variant trained on this run's frozen detector ([`FrozenDetector`]).
+    /// `base`'s detector and perception with another prediction stage and `train` settings:
+    /// the config of a variant trained on `base`'s frozen detector ([`FrozenDetector`]).
     pub fn with_prediction_stage(
-        &self,
+        base: &ModelDescription,
         predictor: PredictorConfig,
         prediction_loss: PredictionLossConfig,
         train: TrainParams,
@@ -79,11 +114,11 @@ impl TrainConfig {
         let model = ModelConfig {
             predictor,
             prediction_loss,
-            ..self.model.clone()
+            ..base.model.clone()
         };
         model.validate()?;
         train.validate()?;
-        Ok(Self::new(model, self.perception.clone(), train))
+        Ok(Self::new(model, base.perception.clone(), train))
     }
 
     /// Seeds of the training scenes: the first `train_scenes` of [`Split::Train`].
@@ -104,7 +139,7 @@ impl TrainConfig {
             warmup_s: self.train.scene_warmup_s,
             ..SimConfig::default()
         }
-        .scene_for_samples(self.perception.bev.max_sweeps, frames_per_scene)
+        .scene_for_samples(self.description.perception.bev.max_sweeps, frames_per_scene)
     }
 }
 
@@ -118,6 +153,8 @@ fn first_seeds(split: Split, count: u64) -> Range<u64> {
 pub enum TrainError {
     #[error("config: {0}")]
     Config(#[from] ConfigError),
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("{0}")]
     Mismatch(String),
     #[error("model: {0}")]
@@ -198,7 +235,7 @@ pub fn run_from_weights(
 
 /// Trains only the prediction stage of the model in `weights_dir` on its frozen detector
 /// ([`FrozenDetector::fine_tune`]), from that stage's own weights, with `config.train`'s data
-/// and schedule and under `config.model.prediction_loss`. `config` must otherwise describe
+/// and schedule and under `config.description.model.prediction_loss`. `config` must otherwise describe
 /// the model in `weights_dir`. A resumed run starts from `out_dir`'s checkpoint, whose
 /// detector is the same.
 pub fn fine_tune_prediction(
@@ -211,13 +248,17 @@ pub fn fine_tune_prediction(
     let weights = if options.resume { out_dir } else { weights_dir };
     let base = TrainedModel::load(weights, device)
         .map_err(|e| checkpoint_error(weights, e.to_string()))?;
-    let expected = base.config().with_prediction_stage(
+    let expected = TrainConfig::with_prediction_stage(
+        base.config(),
         base.config().model.predictor.clone(),
-        config.model.prediction_loss.clone(),
+        config.description.model.prediction_loss.clone(),
         config.train.clone(),
     )?;
-    if !same_json(&expected.model, &config.model)
-        || !same_json(&expected.perception, &config.perception)
+    if !same_json(&expected.description.model, &config.description.model)
+        || !same_json(
+            &expected.description.perception,
+            &config.description.perception,
+        )
     {
         return Err(TrainError::Mismatch(format!(
             "{}: the parameters describe another model or input than these weights (only \
@@ -226,7 +267,11 @@ pub fn fine_tune_prediction(
         )));
     }
     let frozen = FrozenDetector::new(&base, config.train.clone())?;
-    frozen.fine_tune(config.model.prediction_loss.clone(), out_dir, options)
+    frozen.fine_tune(
+        config.description.model.prediction_loss.clone(),
+        out_dir,
+        options,
+    )
 }
 
 /// Two configs compared as the JSON they are saved as (f32 fields round-trip exactly).
@@ -245,13 +290,13 @@ fn train_whole_network(
     options: RunOptions,
 ) -> Result<TrainSummary, TrainError> {
     config.train.validate()?;
-    config.model.validate()?;
-    if config.model.bev != config.perception.bev {
+    config.description.model.validate()?;
+    if config.description.model.bev != config.description.perception.bev {
         return Err(TrainError::Mismatch(
             "the model was configured for another BEV input than the front end's".into(),
         ));
     }
-    let builder = ExampleBuilder::new(config.perception.clone())?;
+    let builder = ExampleBuilder::new(config.description.perception.clone())?;
     let frames = config.train.frames_per_scene;
     let template = config.scene_template(frames);
     let data = FrameData {
@@ -265,7 +310,7 @@ fn train_whole_network(
     };
     let train_device = device.clone().autodiff();
     let mut model = try_init_seeded(&train_device, config.train.seed, || {
-        config.model.init(&train_device)
+        config.description.model.init(&train_device)
     })?;
     if let Some(dir) = weights_dir {
         let model_path = dir.join("model.bpk");
@@ -381,10 +426,7 @@ fn train_loop(
         (model, optimizer, start_step) = load_checkpoint(model, optimizer, out_dir)?;
     }
     let config_path = out_dir.join("config.json");
-    saved.save(&config_path).map_err(|source| TrainError::Io {
-        path: config_path,
-        source,
-    })?;
+    saved.save(&config_path)?;
 
     let batches_per_epoch = data.train_len().div_ceil(settings.batch_size);
     let bar = progress_bar(options.progress, settings.steps, start_step);
@@ -521,19 +563,10 @@ fn save_checkpoint(
 /// The step a run in `out_dir` would resume at, `None` when it holds no checkpoint.
 pub fn checkpoint_step(out_dir: &Path) -> Result<Option<usize>, TrainError> {
     let state_path = out_dir.join("state.json");
-    let io = |source| TrainError::Io {
-        path: state_path.clone(),
-        source,
-    };
-    let size = match std::fs::metadata(&state_path) {
-        Ok(meta) => meta.len(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(io(e)),
-    };
-    if size > MAX_STATE_BYTES {
-        return Err(checkpoint_error(&state_path, format!("{size} bytes")));
+    if !state_path.exists() {
+        return Ok(None);
     }
-    let text = std::fs::read_to_string(&state_path).map_err(io)?;
+    let text = files::read_text(&state_path, MAX_STATE_BYTES, "checkpoint state")?;
     let state: CheckpointState =
         serde_json::from_str(&text).map_err(|e| checkpoint_error(&state_path, e))?;
     Ok(Some(state.next_step))

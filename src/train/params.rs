@@ -4,8 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
+use crate::dataset::FrameSelection;
 use crate::model::network::ModelConfig;
-use crate::sim::interact::FrameSelection;
 
 /// Which widths the model is built with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

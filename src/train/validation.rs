@@ -6,8 +6,8 @@ use std::fmt;
 
 use burn::tensor::Device;
 
-use super::data::{stack, Example};
 use super::TrainError;
+use crate::dataset::{stack, Example};
 use crate::model::network::{ActorSource, InteractionTransformerNet};
 
 /// IoU at which a detection finds a label.

@@ -8,10 +8,10 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use interaction_transformer::inference::{default_device, TrainedModel};
-use interaction_transformer::node::{
-    context_from_env, create_topic, run_node_with, ActorPredictor, NodeArgs, NodeCounters,
-    NodeError, NodeSettings,
-};
+use interaction_transformer::node::{run_node_with, NodeCounters, NodeError, NodeSettings};
+use interaction_transformer::pipeline::ActorPredictor;
+use interaction_transformer::ros::args::NodeArgs;
+use interaction_transformer::ros::dds::{context_from_env, create_topic};
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::geometry_msgs::{Transform, TransformStamped};
 use interaction_transformer::ros::msgs::sensor_msgs::{PointCloud2, PointField};
@@ -63,7 +63,7 @@ impl RunningNode {
         let args = NodeArgs::parse(line).expect("valid ROS arguments");
         let mut settings = NodeSettings::load(&args).expect("valid parameters");
         if let Some(model) = &model {
-            settings.perception = model.config().perception.clone();
+            settings.perception = Some(model.config().perception.clone());
         }
         let predictor = model.map(|m| Box::new(m) as Box<dyn ActorPredictor>);
         let stop = Arc::new(AtomicBool::new(false));

@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::node::topics::{latched_qos, reliable_qos};
+use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::player::{play_bag, PlayOptions};
 use interaction_transformer::replay::harness::{self, HarnessOptions};
 use interaction_transformer::ros::msgs::autoware_internal_debug_msgs::Float64Stamped;
@@ -40,13 +41,14 @@ fn sweep_stamps() -> Vec<Time> {
 fn offline_outputs() -> BTreeMap<(i32, u32), PredictedActors> {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("offline");
-    let mut model = committed_model();
-    let perception = model.config().perception.clone();
+    let model = committed_model();
+    let config = PipelineConfig::lidar_only(model.config().perception.clone());
+    let mut pipeline = Pipeline::new(config, Some(Box::new(model))).unwrap();
     let options = HarnessOptions {
         record: Some(out.clone()),
         ..HarnessOptions::default()
     };
-    harness::run(&[repo(BAG).into()], &perception, &mut model, &options, None).unwrap();
+    harness::run(&[repo(BAG).into()], &mut pipeline, &options, None).unwrap();
     BagReader::open(&out)
         .unwrap()
         .messages(Some(&[ACTORS_TOPIC]))

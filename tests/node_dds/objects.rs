@@ -4,16 +4,15 @@
 
 use std::time::Duration;
 
+use crate::support::tiny::tiny_perception;
 use burn::tensor::Device;
-use interaction_transformer::bev::{BevGeometry, VoxelizerConfig};
-use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::inference::TrainedModel;
 use interaction_transformer::model::bev_backbone::BevBackboneConfig;
 use interaction_transformer::model::network::ModelConfig;
 use interaction_transformer::model::prediction::PredictorConfig;
 use interaction_transformer::model::DetectorConfig;
 use interaction_transformer::node::topics::{latched_qos, reliable_qos};
-use interaction_transformer::node::{model_outputs, object_uuid};
+use interaction_transformer::pipeline::{object_uuid, predicted_objects};
 use interaction_transformer::ros::msgs::autoware_perception_msgs::{
     ObjectClassification, PredictedObjects, Shape,
 };
@@ -33,21 +32,7 @@ const NODE: &str = "/interaction_transformer";
 /// A 32 × 32-cell BEV, a two-level single-stage network, decoding every box (score threshold
 /// 0, at most 4), so even barely trained weights give actors to convert.
 fn tiny_config() -> TrainConfig {
-    let mut perception = PerceptionConfig::default();
-    perception.bev = VoxelizerConfig {
-        grid: BevGeometry {
-            x_min_m: -25.6,
-            x_max_m: 25.6,
-            y_min_m: -25.6,
-            y_max_m: 25.6,
-            resolution_m: 1.6,
-        },
-        z_min_m: -0.5,
-        z_max_m: 3.5,
-        z_bin_m: 2.0,
-        max_sweeps: 2,
-        ..perception.bev
-    };
+    let perception = tiny_perception();
     let bev = perception.bev.clone();
     let mut detector = DetectorConfig::new(
         BevBackboneConfig::new(bev.channels(), 8, 2, vec![8, 16], vec![1, 1], 4, 16),
@@ -127,7 +112,7 @@ netns_test!(objects_are_the_actors_for_autoware_frame_by_frame, domain 45, {
             .find(|o| o.header == frame.header)
             .unwrap_or_else(|| panic!("no objects for the actors at {:?}", frame.header));
         assert_eq!(objects.header.frame_id, "base_link");
-        assert_eq!(*objects, model_outputs(frame.clone()).objects);
+        assert_eq!(*objects, predicted_objects(frame));
         assert!(!frame.actors.is_empty(), "the score threshold 0 keeps boxes");
         assert_eq!(objects.objects.len(), frame.actors.len());
         for (object, actor) in objects.objects.iter().zip(&frame.actors) {

@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)] // each test binary uses its own subset
 
+pub mod actors;
 pub mod tiny;
 
 use std::fs::File;

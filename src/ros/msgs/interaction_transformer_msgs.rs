@@ -8,6 +8,7 @@ use super::builtin_interfaces::{Duration, Time};
 use super::geometry_msgs::{Pose, Vector3};
 use super::ros_message;
 use super::std_msgs::Header;
+use crate::boxes::VehicleClass;
 
 /// `interaction_transformer_msgs/msg/ActorClass`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -22,6 +23,18 @@ impl ActorClass {
     pub const VAN: u8 = 2;
     pub const TRUCK: u8 = 3;
     pub const BUS: u8 = 4;
+
+    /// The message of a class; `None` (not classified) is `UNKNOWN`.
+    pub fn of(class: Option<VehicleClass>) -> Self {
+        let value = match class {
+            None => Self::UNKNOWN,
+            Some(VehicleClass::Car) => Self::CAR,
+            Some(VehicleClass::Van) => Self::VAN,
+            Some(VehicleClass::Truck) => Self::TRUCK,
+            Some(VehicleClass::Bus) => Self::BUS,
+        };
+        Self { value }
+    }
 }
 
 /// `interaction_transformer_msgs/msg/Waypoint`: one predicted future state.

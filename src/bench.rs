@@ -1,0 +1,297 @@
+//! Whole-frame latency on a simulated frame: voxelization (the node's front end on the
+//! frame's newest sweep), detector with decoding and NMS, and the Interaction Transformer, each as p50/p99
+//! over `frames` runs, with the analytic FLOPs of one frame. The prediction stage runs on
+//! exactly `actors` boxes (the best decoded detections, topped up with the frame's labels and
+//! then with boxes on a ring), so its cost does not depend on how trained the weights are.
+
+use std::fmt;
+use std::time::Instant;
+
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::boxes::BevBox;
+use crate::config::PerceptionConfig;
+use crate::dataset::{DataError, ExampleBuilder};
+use crate::frontend::Frontend;
+use crate::model::network::{ModelConfig, NetError};
+use crate::model::prediction::{InteractionConfig, PredictorConfig, WAYPOINT_PARAMS};
+use crate::model::{try_init_seeded, Detection};
+use crate::sim::{SimConfig, TrainingSamples};
+
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct BenchConfig {
+    pub model: ModelConfig,
+    pub perception: PerceptionConfig,
+    /// Timed frames (after one untimed warm-up frame).
+    pub frames: usize,
+    /// Actors the prediction stage runs on.
+    pub actors: usize,
+    /// The simulated scene the frame comes from.
+    pub scene: SimConfig,
+}
+
+impl BenchConfig {
+    pub fn new(model: ModelConfig, perception: PerceptionConfig) -> Self {
+        let sweeps = perception.bev.max_sweeps;
+        Self {
+            model,
+            perception,
+            frames: 20,
+            actors: 32,
+            scene: SimConfig {
+                warmup_s: 10.0,
+                ..SimConfig::default()
+            }
+            .scene_for_samples(sweeps, 1),
+        }
+    }
+}
+
+/// Why the benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("model: {0}")]
+    Net(#[from] NetError),
+    #[error("data: {0}")]
+    Data(#[from] DataError),
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// p50 and p99 of one stage [ms].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Percentiles {
+    pub p50_ms: f64,
+    pub p99_ms: f64,
+}
+
+impl Percentiles {
+    /// Of durations in seconds; `None` without samples.
+    pub fn of(mut samples_s: Vec<f64>) -> Option<Self> {
+        if samples_s.is_empty() {
+            return None;
+        }
+        samples_s.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            let i = ((samples_s.len() - 1) as f64 * q).round() as usize;
+            samples_s[i] * 1e3
+        };
+        Some(Self {
+            p50_ms: at(0.5),
+            p99_ms: at(0.99),
+        })
+    }
+}
+
+/// Latency per stage and per frame, and FLOPs per frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchReport {
+    pub frames: usize,
+    pub actors: usize,
+    pub voxelize: Percentiles,
+    /// Backbone, head, score threshold and NMS (the head is read to the host to decode).
+    pub detect: Percentiles,
+    pub prediction: Percentiles,
+    pub frame: Percentiles,
+    pub detector_flops: u64,
+    pub prediction_flops: u64,
+}
+
+impl fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "{} frames, {} actors", self.frames, self.actors)?;
+        for (name, p) in [
+            ("voxelize", self.voxelize),
+            ("detect", self.detect),
+            ("prediction", self.prediction),
+            ("frame", self.frame),
+        ] {
+            writeln!(
+                f,
+                "{name:>10}: p50 {:8.2} ms  p99 {:8.2} ms",
+                p.p50_ms, p.p99_ms
+            )?;
+        }
+        write!(
+            f,
+            "     FLOPs: detector {:.3} G + prediction {:.3} G = {:.3} G per frame",
+            self.detector_flops as f64 * 1e-9,
+            self.prediction_flops as f64 * 1e-9,
+            (self.detector_flops + self.prediction_flops) as f64 * 1e-9
+        )
+    }
+}
+
+/// Multiply–adds of one pass per pair and per actor of the Interaction Transformer (see its
+/// evaluation order in [`crate::model::prediction::InteractionTransformer`]); other interaction
+/// modules count their heads only.
+fn pass_macs(config: &PredictorConfig) -> (u64, u64) {
+    let Some(stage) = &config.second_stage else {
+        return (0, 0);
+    };
+    let InteractionConfig::Transformer(t) = &stage.interaction else {
+        return (0, 0);
+    };
+    let (d_f, d_k, d_fb, d_rb, d_h, d_e) = (
+        t.d_feature,
+        t.d_key,
+        t.d_feature_branch,
+        t.d_relative_branch,
+        t.d_hidden,
+        t.d_embedding,
+    );
+    // Embedding MLP (7 → d_e → d_e), W_K2 and its hidden block, the logit against Q W_outᵀ,
+    // and the attention-weighted sums of both value branches.
+    let per_pair = 7 * d_e + d_e * d_e + d_e * d_rb + d_rb * d_h + d_h + d_e + d_fb;
+    // W_Q, W_K1 with its hidden block, Q W_outᵀ, W_V1, W_V2, output MLP and ResBlock.
+    let per_actor = d_f * d_k
+        + d_f * d_fb
+        + d_fb * d_h
+        + d_k * d_h
+        + d_f * d_fb
+        + d_e * d_rb
+        + (d_fb + d_rb) * d_h
+        + d_h * d_f
+        + 2 * d_f * d_h;
+    (per_pair as u64, per_actor as u64)
+}
+
+/// Analytic FLOPs (2 per multiply–add) of the prediction stage on `actors` actors.
+pub fn prediction_flops(config: &PredictorConfig, actors: usize) -> u64 {
+    let t = config.horizon_steps as u64;
+    let n = actors as u64;
+    let stage = config.second_stage.as_ref();
+    let recurrent = stage.is_some_and(|s| s.recurrent);
+    let refine = stage.is_some_and(|s| s.refine);
+    let passes = match (stage.is_some(), recurrent, refine) {
+        (false, _, _) => 0,
+        (true, false, _) => 1,
+        (true, true, false) => t,
+        (true, true, true) => t + 1,
+    };
+    let (per_pair, per_actor) = pass_macs(config);
+    let head = |outputs: u64| {
+        (config.d_feature * config.d_hidden) as u64 + config.d_hidden as u64 * outputs
+    };
+    let heads = if recurrent {
+        t * head(WAYPOINT_PARAMS as u64)
+            + if refine {
+                t * head(WAYPOINT_PARAMS as u64)
+            } else {
+                0
+            }
+    } else {
+        head(t * WAYPOINT_PARAMS as u64)
+    };
+    2 * (passes * (n * n * per_pair + n * per_actor) + n * heads)
+}
+
+/// `wanted` boxes: the best `detections`, then `labels`, then boxes on a 20 m ring.
+fn actor_boxes(detections: &[Detection], labels: &[BevBox], wanted: usize) -> Vec<Detection> {
+    let ring = (0..wanted).map(|i| {
+        let angle = i as f32 * std::f32::consts::TAU / wanted.max(1) as f32;
+        BevBox {
+            x_m: 20.0 * angle.cos(),
+            y_m: 20.0 * angle.sin(),
+            length_m: 4.5,
+            width_m: 1.9,
+            yaw_rad: angle,
+        }
+    });
+    detections
+        .iter()
+        .map(|d| d.bbox)
+        .chain(labels.iter().copied())
+        .chain(ring)
+        .take(wanted)
+        .map(|bbox| Detection {
+            batch: 0,
+            score: 1.0,
+            bbox,
+        })
+        .collect()
+}
+
+/// Runs the benchmark on `device`.
+pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchError> {
+    if config.frames == 0 || config.frames > 10_000 {
+        return Err(BenchError::Invalid(format!(
+            "frames = {} outside 1..=10000",
+            config.frames
+        )));
+    }
+    if config.actors == 0 || config.actors > config.model.max_actors_per_sample {
+        return Err(BenchError::Invalid(format!(
+            "actors = {} outside 1..={}",
+            config.actors, config.model.max_actors_per_sample
+        )));
+    }
+    if config.model.bev != config.perception.bev {
+        return Err(BenchError::Invalid(
+            "model and front end use different BEV inputs".into(),
+        ));
+    }
+    let net = try_init_seeded(device, config.scene.seed, || config.model.init(device))?;
+    let sample = TrainingSamples::new(config.scene.clone(), false)
+        .map_err(|source| DataError::sim(config.scene.seed, source))?
+        .next()
+        .ok_or_else(|| BenchError::Invalid("the scene gave no frame".into()))?
+        .map_err(|source| DataError::sim(config.scene.seed, source))?;
+    let example = ExampleBuilder::new(config.perception.clone())?.example(&sample)?;
+    let labels: Vec<BevBox> = example.labels.iter().map(|l| l.bbox).collect();
+
+    let (newest, earlier) = sample.sweeps.split_last().ok_or(DataError::NoSweep {
+        stamp_ns: sample.stamp_ns,
+    })?;
+    let [c, h, w] = net.input_shape();
+    let mut times: [Vec<f64>; 4] = Default::default();
+    for frame in 0..=config.frames {
+        // A front end primed with TF, map and the earlier sweeps; the newest sweep is timed.
+        let mut frontend = Frontend::new(config.perception.clone())
+            .map_err(|e| BenchError::Invalid(e.to_string()))?;
+        frontend
+            .on_tf(&sample.tf_static, true)
+            .map_err(DataError::from)?;
+        for msg in &sample.tf {
+            frontend.on_tf(msg, false).map_err(DataError::from)?;
+        }
+        frontend.on_grid_map(&sample.map).map_err(DataError::from)?;
+        for sweep in earlier {
+            frontend.on_point_cloud(sweep).map_err(DataError::from)?;
+        }
+        let started = Instant::now();
+        let bev = frontend
+            .on_point_cloud(newest)
+            .map_err(DataError::from)?
+            .tensor
+            .data
+            .clone();
+        let voxelized = started.elapsed().as_secs_f64();
+        let input = Tensor::<4>::from_data(TensorData::new(bev, [1, c, h, w]), device);
+        let (output, detections) = net.detect(input)?;
+        let detected = started.elapsed().as_secs_f64();
+        let boxes = actor_boxes(&detections, &labels, config.actors);
+        net.predict(output.features, &boxes)?;
+        let done = started.elapsed().as_secs_f64();
+        if frame > 0 {
+            let stages = [voxelized, detected - voxelized, done - detected, done];
+            for (series, value) in times.iter_mut().zip(stages) {
+                series.push(value);
+            }
+        }
+    }
+    let [voxelize, detect, prediction, frame] = times.map(Percentiles::of);
+    let timed =
+        |p: Option<Percentiles>| p.ok_or_else(|| BenchError::Invalid("no timed frame".into()));
+    Ok(BenchReport {
+        frames: config.frames,
+        actors: config.actors,
+        voxelize: timed(voxelize)?,
+        detect: timed(detect)?,
+        prediction: timed(prediction)?,
+        frame: timed(frame)?,
+        detector_flops: config.model.detector.flops([h, w]),
+        prediction_flops: prediction_flops(&config.model.predictor, config.actors),
+    })
+}

@@ -1,0 +1,480 @@
+//! Training examples from the simulator: each [`TrainingSample`] goes through the same
+//! [`Frontend`] the node runs (its `/tf_static`, `/tf`, `/map` and sweeps, in that order), and
+//! its ground truth (in `map`) is moved into `base_link` at the sample's stamp
+//! ([`ground_truth_in_base`], which evaluation scores against). Training labels leave out actors with
+//! no LiDAR return, as the paper does, and those centred outside the BEV grid (the detector
+//! cannot see them).
+
+use std::ops::Range;
+
+use burn::tensor::{Device, Tensor, TensorData};
+use nalgebra::{Isometry3, Point3, Quaternion as NaQuaternion, UnitQuaternion, Vector3};
+use rayon::prelude::*;
+use thiserror::Error;
+
+use super::selection::{FrameSelection, FrameSelector};
+use crate::bev::{BevGeometry, BevTensor};
+use crate::boxes::BevBox;
+use crate::config::PerceptionConfig;
+use crate::frontend::{Frontend, FrontendError};
+use crate::metrics::EvalActor;
+use crate::model::labels::{FUTURE_STEPS, FUTURE_STEP_S};
+use crate::model::ActorLabel;
+use crate::ros::msgs::geometry_msgs::Quaternion;
+use crate::ros::msgs::interaction_transformer_msgs::GroundTruthActors;
+use crate::sim::{SimConfig, SimError, TrainingSample, TrainingSamples};
+use crate::tf::{TfBuffer, TfConfig, TfError};
+
+/// A future state counts for a waypoint when stamped within this of it [ns].
+const STAMP_TOLERANCE_NS: i64 = 1_000_000;
+
+/// Why a sample could not become an example.
+#[derive(Debug, Error)]
+pub enum DataError {
+    #[error("simulating seed {seed}: {source}")]
+    Sim { seed: u64, source: Box<SimError> },
+    #[error("front end: {0}")]
+    Frontend(Box<FrontendError>),
+    #[error("bad front-end config: {0}")]
+    Config(String),
+    #[error("sample at {stamp_ns} ns holds no sweep")]
+    NoSweep { stamp_ns: i64 },
+    #[error("no `{fixed}` → `{base}` transform at the sample stamp: {source}")]
+    Transform {
+        fixed: String,
+        base: String,
+        source: Box<TfError>,
+    },
+    #[error("label {track_id}: non-finite or non-positive box")]
+    BadLabel { track_id: u32 },
+    #[error("a BEV tensor of {len} values is too large for 32-bit indices")]
+    TooLarge { len: usize },
+    #[error("{got} examples of {channels}×{rows}×{cols} BEV values expected, one has {len}")]
+    BatchShape {
+        got: usize,
+        channels: usize,
+        rows: usize,
+        cols: usize,
+        len: usize,
+    },
+}
+
+impl From<FrontendError> for DataError {
+    fn from(e: FrontendError) -> Self {
+        Self::Frontend(Box::new(e))
+    }
+}
+
+impl DataError {
+    pub(crate) fn sim(seed: u64, source: SimError) -> Self {
+        Self::Sim {
+            seed,
+            source: Box::new(source),
+        }
+    }
+}
+
+/// A sample as the model sees it, with the whole ground truth beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleFrame {
+    /// The front end's tensor of the sample's newest sweep.
+    pub bev: BevTensor,
+    /// Every labelled actor, in `base_link` of the sample's stamp ([`ground_truth_in_base`]).
+    pub ground_truth: Vec<EvalActor>,
+}
+
+/// One model input and its labels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Example {
+    /// `[C, H, W]` row-major BEV values, as the front end built them.
+    pub bev: SparseBev,
+    /// In `base_link` of the sample's stamp.
+    pub labels: Vec<ActorLabel>,
+}
+
+/// A BEV tensor's non-zero values and their flat indices, exactly.
+///
+/// Training holds every example in memory, and most of a LiDAR occupancy grid is empty: the
+/// compact input (42 × 256 × 256 f32, 11 MiB dense) takes about 2 MiB this way (2 048 training
+/// frames in 4 GiB), so the same memory holds five times the distinct frames. Densified per
+/// batch ([`stack`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseBev {
+    len: usize,
+    indices: Vec<u32>,
+    values: Vec<f32>,
+}
+
+impl SparseBev {
+    /// `None` when `dense` is too long for 32-bit indices.
+    pub fn from_dense(dense: &[f32]) -> Option<Self> {
+        u32::try_from(dense.len()).ok()?;
+        let (indices, values) = dense
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| **v != 0.0)
+            .map(|(i, v)| (i as u32, *v))
+            .unzip();
+        Some(Self {
+            len: dense.len(),
+            indices,
+            values,
+        })
+    }
+
+    /// Values of the dense tensor, zeros included.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Values that are not zero.
+    pub fn nonzero_count(&self) -> usize {
+        self.values.len()
+    }
+
+    /// The dense tensor, appended to `out`.
+    pub fn extend_dense(&self, out: &mut Vec<f32>) {
+        let start = out.len();
+        out.resize(start + self.len, 0.0);
+        let dense = &mut out[start..];
+        for (&i, &v) in self.indices.iter().zip(&self.values) {
+            dense[i as usize] = v;
+        }
+    }
+
+    pub fn to_dense(&self) -> Vec<f32> {
+        let mut out = Vec::with_capacity(self.len);
+        self.extend_dense(&mut out);
+        out
+    }
+}
+
+/// Turns simulator samples into examples through the node's front end.
+#[derive(Debug, Clone)]
+pub struct ExampleBuilder {
+    perception: PerceptionConfig,
+}
+
+impl ExampleBuilder {
+    pub fn new(perception: PerceptionConfig) -> Result<Self, DataError> {
+        perception
+            .bev
+            .validate()
+            .map_err(|e| DataError::Config(e.to_string()))?;
+        Ok(Self { perception })
+    }
+
+    pub fn perception(&self) -> &PerceptionConfig {
+        &self.perception
+    }
+
+    /// The BEV tensor of the sample's newest sweep and every labelled actor in `base_link`.
+    pub fn frame(&self, sample: &TrainingSample) -> Result<SampleFrame, DataError> {
+        let mut frontend =
+            Frontend::new(self.perception.clone()).map_err(|e| DataError::Config(e.to_string()))?;
+        let mut tf = TfBuffer::new(TfConfig::default());
+        frontend.on_tf(&sample.tf_static, true)?;
+        for msg in &sample.tf {
+            frontend.on_tf(msg, false)?;
+            tf.insert_message(msg, false)
+                .map_err(|e| DataError::from(FrontendError::from(e)))?;
+        }
+        frontend.on_grid_map(&sample.map)?;
+        let (last, earlier) = sample.sweeps.split_last().ok_or(DataError::NoSweep {
+            stamp_ns: sample.stamp_ns,
+        })?;
+        for sweep in earlier {
+            frontend.on_point_cloud(sweep)?;
+        }
+        let bev = frontend.on_point_cloud(last)?.tensor.clone();
+        let (fixed, base) = (
+            &self.perception.sweeps.fixed_frame,
+            &self.perception.sweeps.base_frame,
+        );
+        let map_from_base =
+            tf.lookup(fixed, base, sample.stamp_ns)
+                .map_err(|source| DataError::Transform {
+                    fixed: fixed.clone(),
+                    base: base.clone(),
+                    source: Box::new(source),
+                })?;
+        let ground_truth =
+            ground_truth_in_base(&sample.labels, &map_from_base.inverse(), sample.stamp_ns)?;
+        Ok(SampleFrame { bev, ground_truth })
+    }
+
+    /// The BEV tensor of the sample's newest sweep and its labels.
+    pub fn example(&self, sample: &TrainingSample) -> Result<Example, DataError> {
+        let frame = self.frame(sample)?;
+        let bev = SparseBev::from_dense(&frame.bev.data).ok_or(DataError::TooLarge {
+            len: frame.bev.data.len(),
+        })?;
+        Ok(Example {
+            bev,
+            labels: training_labels(frame.ground_truth, &self.perception.bev.grid),
+        })
+    }
+
+    /// The examples of the frames `selection` keeps of the first `frames_per_scene` of each
+    /// seed of `seeds` (scenario `template` with the seed replaced), in seed order; scenes are
+    /// simulated in parallel.
+    pub fn examples(
+        &self,
+        template: &SimConfig,
+        seeds: Range<u64>,
+        frames_per_scene: usize,
+        selection: FrameSelection,
+    ) -> Result<Vec<Example>, DataError> {
+        let scenes: Vec<Result<Vec<Example>, DataError>> = seeds
+            .into_par_iter()
+            .map(|seed| {
+                let mut selector = FrameSelector::new(selection);
+                let mut examples = Vec::new();
+                for sample in scene_samples(template, seed, frames_per_scene)? {
+                    for (_, kept) in selector.push(sample?) {
+                        examples.push(self.example(&kept)?);
+                    }
+                }
+                for (_, kept) in selector.finish() {
+                    examples.push(self.example(&kept)?);
+                }
+                Ok(examples)
+            })
+            .collect();
+        let mut examples = Vec::new();
+        for scene in scenes {
+            examples.extend(scene?);
+        }
+        Ok(examples)
+    }
+}
+
+/// The first `frames` samples of scenario `template` with its seed replaced by `seed`
+/// (without camera frames: the model reads LiDAR and map).
+pub fn scene_samples(
+    template: &SimConfig,
+    seed: u64,
+    frames: usize,
+) -> Result<impl Iterator<Item = Result<TrainingSample, DataError>>, DataError> {
+    let config = SimConfig {
+        seed,
+        ..template.clone()
+    };
+    let samples = TrainingSamples::new(config, false).map_err(|e| DataError::sim(seed, e))?;
+    Ok(samples
+        .take(frames)
+        .map(move |sample| sample.map_err(|e| DataError::sim(seed, e))))
+}
+
+/// Heading about `base_link` z [rad] of the `map` heading `yaw_map_rad`, as seen through
+/// `base_from_map` (the ego may be pitched or rolled on sloped ground).
+fn yaw_in_base(base_from_map: &Isometry3<f64>, rotation_map: &UnitQuaternion<f64>) -> f64 {
+    let forward = base_from_map.rotation * (rotation_map * Vector3::x());
+    forward.y.atan2(forward.x)
+}
+
+fn rotation(q: &Quaternion) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(NaQuaternion::new(q.w, q.x, q.y, q.z))
+}
+
+/// Every actor of one frame's ground truth (in `map`) in `base_link` at `stamp_ns`, seen or
+/// not, wherever it is: waypoint k (k = 1..6) is the future state stamped
+/// `stamp_ns + k · 0.5 s`, `None` where there is none. Errors on a non-finite or empty box.
+pub fn ground_truth_in_base(
+    truth: &GroundTruthActors,
+    base_from_map: &Isometry3<f64>,
+    stamp_ns: i64,
+) -> Result<Vec<EvalActor>, DataError> {
+    truth
+        .actors
+        .iter()
+        .map(|actor| {
+            let p = &actor.pose.position;
+            let centre = base_from_map * Point3::new(p.x, p.y, p.z);
+            let bbox = BevBox {
+                x_m: centre.x as f32,
+                y_m: centre.y as f32,
+                length_m: actor.length as f32,
+                width_m: actor.width as f32,
+                yaw_rad: yaw_in_base(base_from_map, &rotation(&actor.pose.orientation)) as f32,
+            };
+            let finite = [
+                bbox.x_m,
+                bbox.y_m,
+                bbox.length_m,
+                bbox.width_m,
+                bbox.yaw_rad,
+            ]
+            .iter()
+            .all(|v| v.is_finite());
+            if !(finite && bbox.length_m > 0.0 && bbox.width_m > 0.0) {
+                return Err(DataError::BadLabel {
+                    track_id: actor.track_id,
+                });
+            }
+            let future = (0..FUTURE_STEPS)
+                .map(|step| {
+                    let wanted_ns = stamp_ns
+                        + ((step + 1) as f64 * f64::from(FUTURE_STEP_S) * 1e9).round() as i64;
+                    let state = actor.future.iter().find(|s| {
+                        s.valid && (s.stamp.as_nanos() - wanted_ns).abs() <= STAMP_TOLERANCE_NS
+                    })?;
+                    let at = base_from_map * Point3::new(state.x, state.y, state.z);
+                    let yaw = yaw_in_base(
+                        base_from_map,
+                        &UnitQuaternion::from_axis_angle(&Vector3::z_axis(), state.yaw),
+                    );
+                    let pose = [at.x as f32, at.y as f32, yaw as f32];
+                    pose.iter().all(|v| v.is_finite()).then_some(pose)
+                })
+                .collect();
+            Ok(EvalActor {
+                bbox,
+                num_lidar_points: actor.num_lidar_points,
+                future,
+            })
+        })
+        .collect()
+}
+
+/// Ground truth of one frame (in `map`) as [`ActorLabel`]s in `base_link` at `stamp_ns`:
+/// [`ground_truth_in_base`], keeping the actors seen by at least one LiDAR point and centred inside
+/// `grid`.
+pub fn labels_in_base(
+    truth: &GroundTruthActors,
+    base_from_map: &Isometry3<f64>,
+    stamp_ns: i64,
+    grid: &BevGeometry,
+) -> Result<Vec<ActorLabel>, DataError> {
+    Ok(training_labels(
+        ground_truth_in_base(truth, base_from_map, stamp_ns)?,
+        grid,
+    ))
+}
+
+/// The actors training learns from: seen by the LiDAR and centred inside `grid`.
+fn training_labels(actors: Vec<EvalActor>, grid: &BevGeometry) -> Vec<ActorLabel> {
+    actors
+        .into_iter()
+        .filter(|a| a.num_lidar_points > 0 && grid.cell_of(a.bbox.x_m, a.bbox.y_m).is_some())
+        .map(|a| ActorLabel {
+            bbox: a.bbox,
+            future_valid: a.future.iter().map(Option::is_some).collect(),
+            future: a.future.iter().map(|w| w.unwrap_or([0.0; 3])).collect(),
+        })
+        .collect()
+}
+
+/// A batch on the device: `bev` `[B, C, H, W]` and the labels of each sample.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    pub bev: Tensor<4>,
+    pub labels: Vec<Vec<ActorLabel>>,
+}
+
+/// Stacks `examples` of `[C, H, W]` = `shape` into one batch on `device`.
+pub fn stack(
+    examples: &[&Example],
+    shape: [usize; 3],
+    device: &Device,
+) -> Result<Batch, DataError> {
+    let [channels, rows, cols] = shape;
+    let len = channels * rows * cols;
+    if let Some(bad) = examples.iter().find(|e| e.bev.len() != len) {
+        return Err(DataError::BatchShape {
+            got: examples.len(),
+            channels,
+            rows,
+            cols,
+            len: bad.bev.len(),
+        });
+    }
+    let mut values = Vec::with_capacity(examples.len() * len);
+    for example in examples {
+        example.bev.extend_dense(&mut values);
+    }
+    Ok(Batch {
+        bev: Tensor::from_data(
+            TensorData::new(values, [examples.len(), channels, rows, cols]),
+            device,
+        ),
+        labels: examples.iter().map(|e| e.labels.clone()).collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sparse_bev_densifies_to_the_same_values() {
+        let dense = [0.0, 0.25, 0.0, 0.0, 3.0, -1.5, 0.0, f32::MIN_POSITIVE];
+        let sparse = SparseBev::from_dense(&dense).unwrap();
+        assert_eq!((sparse.len(), sparse.nonzero_count()), (8, 4));
+        assert_eq!(sparse.to_dense(), dense);
+        let mut appended = vec![7.0];
+        sparse.extend_dense(&mut appended);
+        assert_eq!(appended[0], 7.0);
+        assert_eq!(appended[1..], dense);
+
+        let zeros = SparseBev::from_dense(&[0.0; 5]).unwrap();
+        assert_eq!((zeros.nonzero_count(), zeros.to_dense()), (0, vec![0.0; 5]));
+        assert!(SparseBev::from_dense(&[]).unwrap().is_empty());
+    }
+
+    /// FNV-1a over every bit of `labels`, so any change in any label shows.
+    fn fingerprint(labels: &[ActorLabel]) -> u64 {
+        let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        let mut eat = |word: u32| {
+            for byte in word.to_le_bytes() {
+                hash = (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for label in labels {
+            let b = label.bbox;
+            for v in [b.x_m, b.y_m, b.length_m, b.width_m, b.yaw_rad] {
+                eat(v.to_bits());
+            }
+            for (pose, valid) in label.future.iter().zip(&label.future_valid) {
+                pose.iter().for_each(|v| eat(v.to_bits()));
+                eat(u32::from(*valid));
+            }
+        }
+        hash
+    }
+
+    /// The labels of seed 3's first sample (recorded when samples began to wait for a full
+    /// sweep history). If the simulator's output changes on purpose, re-record the values; a
+    /// change here alone means the labels moved.
+    #[test]
+    fn labels_of_a_simulated_frame_are_unchanged() {
+        let config = SimConfig {
+            seed: 3,
+            warmup_s: 20.0,
+            ..SimConfig::default()
+        }
+        .scene_for_samples(PerceptionConfig::default().bev.max_sweeps, 1);
+        let sample = TrainingSamples::new(config, false)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap();
+        let builder = ExampleBuilder::new(PerceptionConfig::default()).unwrap();
+        let labels = builder.example(&sample).unwrap().labels;
+        let valid: usize = labels
+            .iter()
+            .map(|l| l.future_valid.iter().filter(|&&v| v).count())
+            .sum();
+        let dropped = sample.labels.actors.len() - labels.len();
+        println!(
+            "{} labels ({dropped} dropped), {valid} valid waypoints",
+            labels.len()
+        );
+        assert_eq!((labels.len(), valid), (10, 60));
+        assert_eq!(fingerprint(&labels), 0xc7c9_67ab_be02_1fb2);
+    }
+}

@@ -1,0 +1,164 @@
+//! One sweep's way from sensor messages to output messages, with no ROS transport in it: the
+//! [`Frontend`] (TF, map, sweeps → BEV tensor), the cameras near the sweep in time, the model
+//! behind [`ActorPredictor`], and the `~/output/*` messages built from its plain results
+//! ([`model_outputs`]). The ROS 2 node (DDS in and out) and the bag replay (bag in; bag,
+//! metrics and pictures out) are two drivers of this one object: both hand every sweep to
+//! [`Pipeline::on_sweep`], so what a recorded replay writes is what the node publishes.
+
+mod cameras;
+mod markers;
+mod objects;
+mod outputs;
+mod predictor;
+
+use crate::bev::voxelizer::InvalidConfig;
+use crate::config::PerceptionConfig;
+use crate::frontend::{BevFrame, Frontend, FrontendError};
+use crate::model::ActorForecast;
+use crate::ros::msgs::grid_map_msgs::GridMap;
+use crate::ros::msgs::sensor_msgs::PointCloud2;
+use crate::ros::msgs::tf2_msgs::TFMessage;
+use crate::ros::msgs::RosMessage;
+
+pub use cameras::{CameraError, CameraMessage, CameraStore};
+pub use markers::actor_markers;
+pub use objects::{object_uuid, predicted_objects, MAX_PATH_POSES};
+pub use outputs::{
+    model_outputs, ModelOutputs, ACTORS_TOPIC, MARKERS_TOPIC, NOMINAL_HEIGHT_M, OBJECTS_TOPIC,
+};
+pub use predictor::{ActorPredictor, CameraSnapshot, PredictError};
+
+/// What the pipeline is built from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PipelineConfig {
+    /// The BEV input (the weights' own, see [`crate::inference::TrainedModel::config`]).
+    pub perception: PerceptionConfig,
+    /// Camera names, indexing [`Pipeline::on_camera`]; empty: LiDAR only.
+    pub cameras: Vec<String>,
+    /// A camera image goes to the model only if its stamp is this close to the sweep's [s].
+    pub camera_tolerance_s: f64,
+}
+
+impl PipelineConfig {
+    /// LiDAR and map only.
+    pub fn lidar_only(perception: PerceptionConfig) -> Self {
+        Self {
+            perception,
+            cameras: Vec::new(),
+            camera_tolerance_s: 0.05,
+        }
+    }
+}
+
+/// The model's answer to one sweep.
+#[derive(Debug, Clone)]
+pub struct Prediction {
+    /// As the network gave them, for metrics and pictures.
+    pub forecasts: Vec<ActorForecast>,
+    /// As they are published.
+    pub messages: ModelOutputs,
+}
+
+/// What one sweep produced.
+#[derive(Debug)]
+pub struct SweepOutputs<'a> {
+    /// The model input the sweep built (in the sweep's `base_link`).
+    pub frame: BevFrame<'a>,
+    /// The model's answer: `None` without a model or when none was asked for.
+    pub prediction: Option<Result<Prediction, PredictError>>,
+}
+
+/// The state of one drive: front end, cameras and model.
+pub struct Pipeline {
+    frontend: Frontend,
+    cameras: CameraStore,
+    predictor: Option<Box<dyn ActorPredictor>>,
+    camera_tolerance_ns: i64,
+}
+
+impl Pipeline {
+    pub fn new(
+        config: PipelineConfig,
+        predictor: Option<Box<dyn ActorPredictor>>,
+    ) -> Result<Self, InvalidConfig> {
+        Ok(Self {
+            frontend: Frontend::new(config.perception)?,
+            cameras: CameraStore::new(&config.cameras),
+            predictor,
+            camera_tolerance_ns: (config.camera_tolerance_s * 1e9) as i64,
+        })
+    }
+
+    pub fn frontend(&self) -> &Frontend {
+        &self.frontend
+    }
+
+    /// Starts a new drive (the next bag): a fresh front end and cameras, the same model.
+    pub fn restart(&mut self) -> Result<(), InvalidConfig> {
+        self.frontend = Frontend::new(self.frontend.config().clone())?;
+        self.cameras = CameraStore::new(&self.cameras.names());
+        Ok(())
+    }
+
+    pub fn has_model(&self) -> bool {
+        self.predictor.is_some()
+    }
+
+    /// A `/tf` (`is_static` false) or `/tf_static` message; returns the transforms stored.
+    pub fn on_tf(&mut self, msg: &TFMessage, is_static: bool) -> Result<usize, FrontendError> {
+        self.frontend.on_tf(msg, is_static)
+    }
+
+    /// A new map; replaces the previous one.
+    pub fn on_grid_map(&mut self, msg: &GridMap) -> Result<(), FrontendError> {
+        self.frontend.on_grid_map(msg)
+    }
+
+    /// An image or calibration of camera `index` (its place in [`PipelineConfig::cameras`]).
+    pub fn on_camera(&mut self, index: usize, message: CameraMessage) -> Result<(), CameraError> {
+        self.cameras.on_message(index, message)
+    }
+
+    /// A LiDAR sweep: its BEV frame, and with `predict` (and a model) the frame's outputs,
+    /// stamped with the sweep's stamp in `sweeps.base_frame`.
+    pub fn on_sweep(
+        &mut self,
+        msg: &PointCloud2,
+        predict: bool,
+    ) -> Result<SweepOutputs<'_>, FrontendError> {
+        let base_frame = self.frontend.config().sweeps.base_frame.clone();
+        let frame = self.frontend.on_point_cloud(msg)?;
+        let prediction = match self.predictor.as_mut() {
+            Some(predictor) if predict => {
+                let cameras = self.cameras.near(frame.stamp_ns, self.camera_tolerance_ns);
+                Some(
+                    predictor
+                        .predict(&frame, &cameras)
+                        .map(|forecasts| Prediction {
+                            messages: model_outputs(frame.stamp_ns, &base_frame, &forecasts),
+                            forecasts,
+                        }),
+                )
+            }
+            _ => None,
+        };
+        Ok(SweepOutputs { frame, prediction })
+    }
+
+    /// A CDR-encoded message routed by its ROS type, as a bag holds it: TF and maps update the
+    /// state, a point cloud is a sweep ([`Self::on_sweep`], with `predict`), other types are
+    /// ignored (`Ok(None)`). `/tf_static` is recognised by its topic name.
+    pub fn on_cdr(
+        &mut self,
+        topic: &str,
+        type_name: &str,
+        data: &[u8],
+        predict: bool,
+    ) -> Result<Option<SweepOutputs<'_>>, FrontendError> {
+        if type_name == PointCloud2::TYPE_NAME {
+            let msg: PointCloud2 = self.frontend.decode(data)?;
+            return self.on_sweep(&msg, predict).map(Some);
+        }
+        self.frontend.on_cdr(topic, type_name, data).map(|_| None)
+    }
+}

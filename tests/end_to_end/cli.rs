@@ -1,0 +1,158 @@
+//! The `itx` binary as a user runs it: on the rosbags-written analytic scene, where every
+//! count is known, and on the bundled simulated bag as the README's main job runs it.
+
+use crate::support;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn itx(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_itx"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run itx")
+}
+
+fn stdout(output: &Output) -> String {
+    assert!(
+        output.status.success(),
+        "itx failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8(output.stdout.clone()).unwrap()
+}
+
+#[test]
+fn info_lists_topics_types_and_counts() {
+    let text = stdout(&itx(&["info", support::synthetic_bag().to_str().unwrap()]));
+    for expected in [
+        "mcap",
+        "/lidar/points",
+        "sensor_msgs/msg/PointCloud2",
+        "/ground_truth/actors",
+        "interaction_transformer_msgs/msg/GroundTruthActors",
+        "grid_map_msgs/msg/GridMap",
+    ] {
+        assert!(
+            text.contains(expected),
+            "`{expected}` missing from:\n{text}"
+        );
+    }
+    let lidar_line = text.lines().find(|l| l.contains("/lidar/points")).unwrap();
+    assert!(lidar_line.contains("20"), "20 sweeps: {lidar_line}");
+    assert!(text.contains("93"), "93 messages in all:\n{text}");
+}
+
+#[test]
+fn voxelize_reports_every_frame_and_writes_a_picture() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("bev.png");
+    let text = stdout(&itx(&[
+        "voxelize",
+        support::synthetic_bag().to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]));
+    assert!(text.contains("[C, H, W] = [42, 256, 256]"), "{text}");
+    assert!(text.contains("20 frames from /lidar/points"), "{text}");
+    let frame_lines = text
+        .lines()
+        .filter(|l| l.trim_end().ends_with("yes"))
+        .count();
+    assert_eq!(frame_lines, 20, "{text}");
+    let image = image::open(&png).unwrap();
+    assert_eq!((image.width(), image.height()), (256, 256));
+    assert!(Path::new(&png).metadata().unwrap().len() > 1000);
+}
+
+#[test]
+fn bad_arguments_and_missing_bags_fail_with_a_message() {
+    let missing = itx(&["info", "bags/no_such_bag"]);
+    assert!(!missing.status.success());
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        err.contains("error:") && err.contains("no_such_bag"),
+        "{err}"
+    );
+    let bad_params = itx(&[
+        "voxelize",
+        support::synthetic_bag().to_str().unwrap(),
+        "--params",
+        "Cargo.toml",
+    ]);
+    assert!(!bad_params.status.success());
+    let out = tempfile::tempdir().unwrap();
+    let no_weights = itx(&[
+        "train",
+        "--freeze-detector",
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(!no_weights.status.success());
+    let err = String::from_utf8_lossy(&no_weights.stderr);
+    assert!(err.contains("--init-weights or --resume"), "{err}");
+}
+
+#[test]
+fn the_readme_main_job_runs_on_the_bundled_simulated_bag() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("bev.png");
+    let text = stdout(&itx(&[
+        "voxelize",
+        "bags/sim_test_20001",
+        "--png",
+        png.to_str().unwrap(),
+    ]));
+    assert!(text.contains("30 frames from /lidar/points"), "{text}");
+    assert!(
+        text.contains("0 sweeps without transform; 0 frames without map"),
+        "{text}"
+    );
+    let frames: Vec<&str> = text
+        .lines()
+        .filter(|l| l.trim_end().ends_with("yes"))
+        .collect();
+    assert_eq!(frames.len(), 30, "{text}");
+    // The last frame holds 10 sweeps of 25–40 k points each.
+    let last: Vec<u64> = frames[29]
+        .split_whitespace()
+        .skip(1)
+        .take(2)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(last[0], 10);
+    assert!((250_000..400_000).contains(&last[1]), "{}", frames[29]);
+    assert!(image::open(&png).is_ok());
+}
+
+#[test]
+fn simulate_rejects_bad_durations_and_existing_outputs() {
+    let bad = itx(&["simulate", "--duration", "0s", "--out", "unused"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("positive duration"));
+    let existing = itx(&[
+        "simulate",
+        "--duration",
+        "0.1s",
+        "--out",
+        "bags/sim_test_20001",
+    ]);
+    assert!(!existing.status.success());
+    assert!(String::from_utf8_lossy(&existing.stderr).contains("error:"));
+}
+
+#[test]
+fn the_node_refuses_perception_parameters_that_do_not_match_its_weights() {
+    // The weights' own BEV input is the default; a file describing another one is refused
+    // before the node joins DDS.
+    let output = itx(&[
+        "node",
+        "--ros-args",
+        "-p",
+        "node.perception_params:=params/paper.param.yaml",
+    ]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("trained on another BEV input"), "{stderr}");
+}

@@ -1,0 +1,209 @@
+//! The bag-replay harness on the bundled simulator bags with the committed weights: an answer
+//! for every sweep, boxes where the ground truth is (metrics above a floor), a recorded bag
+//! that reads back with one message per frame on each output topic, and two runs that record
+//! the same bytes.
+
+use crate::support;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use interaction_transformer::bag::BagReader;
+use interaction_transformer::inference::{default_device, TrainedModel};
+use interaction_transformer::metrics::AtRecall;
+use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
+use interaction_transformer::replay::harness::{self, HarnessOptions, HarnessSummary};
+use interaction_transformer::ros::msgs::autoware_perception_msgs::PredictedObjects;
+use interaction_transformer::ros::msgs::interaction_transformer_msgs::PredictedActors;
+use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
+use interaction_transformer::ros::msgs::RosMessage;
+use support::repo_root;
+
+/// The floor the committed weights must keep on `bags/sim_test_20001` (its frames include the
+/// first ones, whose sweep history is still filling up): at the Table I association IoU of
+/// 0.1, the detections find 70 % of the observable vehicles. The compact model's boxes are
+/// still poor at IoU 0.5 (see `docs/results.md`), so that is all a floor can ask of it today.
+const RECALL_FLOOR: f32 = 0.7;
+
+fn bag(name: &str) -> PathBuf {
+    repo_root().join("bags").join(name)
+}
+
+fn model() -> TrainedModel {
+    TrainedModel::load(&repo_root().join("weights/compact"), &default_device())
+        .expect("load the committed weights")
+}
+
+fn replay(bag: &Path, options: &HarnessOptions) -> HarnessSummary {
+    let model = model();
+    let config = PipelineConfig::lidar_only(model.config().perception.clone());
+    let mut pipeline = Pipeline::new(config, Some(Box::new(model))).unwrap();
+    harness::run(&[bag.to_owned()], &mut pipeline, options, None).expect("replay")
+}
+
+/// Output messages of a recorded bag, by topic, as raw bytes in log-time order.
+fn recorded(dir: &Path) -> BTreeMap<String, Vec<(i64, Vec<u8>)>> {
+    let reader = BagReader::open(dir).expect("open the recorded bag");
+    let mut topics: BTreeMap<String, Vec<(i64, Vec<u8>)>> = BTreeMap::new();
+    for message in reader.messages(None) {
+        let message = message.expect("read a recorded message");
+        topics
+            .entry(message.topic.to_string())
+            .or_default()
+            .push((message.log_time_ns, message.data));
+    }
+    topics
+}
+
+/// FNV-1a (64 bit) over the recorded output topics, in name order: each message's log time,
+/// length and CDR bytes. Pins the bytes a replay records, so a refactoring cannot change them.
+fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let outputs = topics
+        .iter()
+        .filter(|(t, _)| t.starts_with("/interaction_transformer/"));
+    for (topic, messages) in outputs {
+        let mut feed = |bytes: &[u8]| {
+            for &b in bytes {
+                hash = (hash ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        feed(topic.as_bytes());
+        for (log_time_ns, data) in messages {
+            feed(&log_time_ns.to_le_bytes());
+            feed(&(data.len() as u64).to_le_bytes());
+            feed(data);
+        }
+    }
+    hash
+}
+
+/// [`outputs_digest`] of `itx replay bags/sim_test_20001 --record` with the committed weights,
+/// on the Flex CPU backend, as recorded before the node and the replay were made to share one
+/// pipeline.
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x477a_53fd_a5b9_2482;
+
+#[test]
+fn every_sweep_is_answered_and_the_vehicles_are_found() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("outputs");
+    let png_dir = dir.path().join("png");
+    let options = HarnessOptions {
+        record: Some(out.clone()),
+        record_inputs: true,
+        evaluate: true,
+        render_dir: Some(png_dir.clone()),
+        render_every: 10,
+        ..HarnessOptions::default()
+    };
+    let source = bag("sim_test_20001");
+    let summary = replay(&source, &options);
+    println!("{summary}");
+
+    let sweeps = BagReader::open(&source)
+        .unwrap()
+        .topics()
+        .iter()
+        .find(|t| t.type_name == PointCloud2::TYPE_NAME)
+        .unwrap()
+        .message_count;
+    assert_eq!(summary.frames, sweeps);
+    assert_eq!(summary.prediction_errors, 0);
+    assert_eq!(summary.counters.sweeps_without_transform, 0);
+    assert!(summary.actors_published > 0);
+
+    let report = summary.report.as_ref().expect("evaluated");
+    assert_eq!(
+        summary.evaluated_frames, 15,
+        "every labelled sweep is scored"
+    );
+    assert_eq!(summary.unmatched_ground_truth, 0);
+    let ap50 = report.average_precision[0];
+    assert_eq!(ap50.iou, 0.5);
+    assert!(ap50.ap.expect("the bag has observable vehicles") > 0.0);
+    let table_i = &report.protocols[0];
+    assert_eq!(table_i.association_iou, 0.1);
+    let at_70 = &table_i.recalls[0];
+    assert_eq!(at_70.target_recall, RECALL_FLOOR);
+    match &at_70.result {
+        AtRecall::Reached(metrics) => {
+            assert!(metrics.recall >= RECALL_FLOOR);
+            assert!(metrics.true_positives > 0);
+        }
+        other => panic!("recall {RECALL_FLOOR} at IoU 0.1 not reached: {other:?}"),
+    }
+
+    // The recorded bag: the outputs' bytes as pinned, the inputs as they were, one message per
+    // frame on each output topic, stamped with the sweep it answers.
+    let topics = recorded(&out);
+    assert_eq!(
+        outputs_digest(&topics),
+        SIM_TEST_20001_OUTPUTS_DIGEST,
+        "the recorded outputs changed"
+    );
+    let source_topics = recorded(&source);
+    for (topic, messages) in &source_topics {
+        assert_eq!(
+            topics.get(topic),
+            Some(messages),
+            "input {topic} recorded as read"
+        );
+    }
+    let sweep_times: Vec<i64> = source_topics["/lidar/points"].iter().map(|m| m.0).collect();
+    let actors = &topics["/interaction_transformer/output/actors"];
+    assert_eq!(actors.iter().map(|m| m.0).collect::<Vec<_>>(), sweep_times);
+    let lidar: Vec<PointCloud2> = source_topics["/lidar/points"]
+        .iter()
+        .map(|m| interaction_transformer::ros::cdr::decode(&m.1).unwrap())
+        .collect();
+    for ((_, bytes), sweep) in actors.iter().zip(&lidar) {
+        let msg: PredictedActors = interaction_transformer::ros::cdr::decode(bytes).unwrap();
+        assert_eq!(msg.header.stamp, sweep.header.stamp);
+        assert_eq!(msg.header.frame_id, "base_link");
+        for actor in &msg.actors {
+            assert_eq!(actor.trajectory.len(), 6);
+            assert!((0.0..=1.0).contains(&actor.score));
+        }
+    }
+    let objects = &topics["/interaction_transformer/output/objects"];
+    assert_eq!(objects.len(), actors.len());
+    let first: PredictedObjects = interaction_transformer::ros::cdr::decode(&objects[0].1).unwrap();
+    assert_eq!(
+        PredictedObjects::TYPE_NAME,
+        "autoware_perception_msgs/msg/PredictedObjects"
+    );
+    assert_eq!(first.header.stamp, lidar[0].header.stamp);
+    assert_eq!(
+        topics["/interaction_transformer/output/markers"].len(),
+        actors.len()
+    );
+
+    // Every 10th frame drawn.
+    assert_eq!(summary.rendered.len(), sweeps.div_ceil(10) as usize);
+    for png in &summary.rendered {
+        let image = image::open(png).expect("a PNG");
+        assert!(image.width() > 0 && image.height() > 0);
+    }
+}
+
+#[test]
+fn two_replays_record_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let source = bag("sim_test_20003");
+    let runs: Vec<_> = ["a", "b"]
+        .iter()
+        .map(|name| {
+            let out = dir.path().join(name);
+            let options = HarnessOptions {
+                record: Some(out.clone()),
+                max_frames: Some(8),
+                ..HarnessOptions::default()
+            };
+            let summary = replay(&source, &options);
+            assert_eq!(summary.frames, 8);
+            recorded(&out)
+        })
+        .collect();
+    assert_eq!(runs[0].len(), 3, "actors, objects and markers");
+    assert_eq!(runs[0], runs[1]);
+}

@@ -1,0 +1,6 @@
+//! The traffic and sensor simulator: determinism, labels, LiDAR geometry and realism.
+
+mod determinism;
+mod labels;
+mod lidar;
+mod realism;
