@@ -25,7 +25,7 @@ use super::{pointcloud_topic, replay_bag, ReplayError, ReplaySink};
 use crate::bag::{BagError, BagMessage, BagReader, BagWriter};
 use crate::bench::Percentiles;
 use crate::bev::voxelizer::InvalidConfig;
-use crate::bev::VoxelizerConfig;
+use crate::bev::{BevTensor, VoxelizerConfig};
 use crate::evaluation::{frame_eval, ground_truth_in_base};
 use crate::frontend::{BevFrame, FrontendCounters};
 use crate::metrics::{EvalActor, EvalConfig, Evaluator, MetricsError, Report};
@@ -169,6 +169,7 @@ pub fn run(
             bags: bags.len(),
             ..HarnessSummary::default()
         },
+        pending_picture: None,
         error: None,
         bag_index: 0,
     };
@@ -193,12 +194,15 @@ pub fn run(
             bag: bag.clone(),
             source: Box::new(source),
         })?;
+        state.flush_picture();
         if let Some(error) = state.error.take() {
             return Err(error);
         }
         state.summary.messages_read += replay.messages_read;
         state.summary.counters += replay.counters;
-        state.summary.unmatched_ground_truth += state.pending_truth.len() as u64;
+        if options.evaluate {
+            state.summary.unmatched_ground_truth += state.pending_truth.len() as u64;
+        }
         state.pending_truth.clear();
         state.pending_frames.clear();
         if replay.stopped_early && shutdown.is_some_and(ShutdownSignal::is_requested) {
@@ -236,6 +240,8 @@ struct Harness<'a> {
     evaluator: Evaluator,
     bar: ProgressBar,
     summary: HarnessSummary,
+    /// A frame due for drawing, waiting for its ground truth.
+    pending_picture: Option<PendingPicture>,
     /// The first error a callback met; the replay of that bag ends with it.
     error: Option<HarnessError>,
     bag_index: usize,
@@ -261,23 +267,58 @@ impl Harness<'_> {
         }
     }
 
-    fn render(&mut self, frame: &BevFrame<'_>, actors: &[ActorForecast]) {
+    /// Draws the frame if it is due: at once when its ground truth is in, otherwise once the
+    /// truth arrives (recorders write it after the sweep) or the next picture is due.
+    fn render(&mut self, frame: &BevFrame<'_>, forecasts: &[ActorForecast]) {
+        if self.options.render_dir.is_none()
+            || !(self.summary.frames - 1).is_multiple_of(self.options.render_every.max(1))
+        {
+            return;
+        }
+        self.flush_picture();
+        match self.pending_truth.get(&frame.stamp_ns) {
+            Some(truth) => {
+                let truth = truth.clone();
+                self.draw(frame.stamp_ns, frame.tensor, forecasts, &truth);
+            }
+            None => {
+                self.pending_picture = Some(PendingPicture {
+                    stamp_ns: frame.stamp_ns,
+                    bev: frame.tensor.clone(),
+                    forecasts: forecasts.to_vec(),
+                });
+            }
+        }
+    }
+
+    /// Draws the picture waiting for its ground truth, with the truth if it has come.
+    fn flush_picture(&mut self) {
+        if let Some(picture) = self.pending_picture.take() {
+            let truth = self.pending_truth.get(&picture.stamp_ns).cloned();
+            let truth = truth.unwrap_or_default();
+            self.draw(picture.stamp_ns, &picture.bev, &picture.forecasts, &truth);
+        }
+    }
+
+    fn draw(
+        &mut self,
+        stamp_ns: i64,
+        bev: &BevTensor,
+        forecasts: &[ActorForecast],
+        truth: &[EvalActor],
+    ) {
         let Some(dir) = self.options.render_dir.as_deref() else {
             return;
         };
-        if !(self.summary.frames - 1).is_multiple_of(self.options.render_every.max(1)) {
-            return;
-        }
-        let truth = self.pending_truth.get(&frame.stamp_ns).map(Vec::as_slice);
-        let overlay = FrameOverlay::new(actors, truth.unwrap_or(&[]));
-        let image = match render_frame(frame.tensor, &self.bev, &overlay) {
+        let overlay = FrameOverlay::new(forecasts, truth);
+        let image = match render_frame(bev, &self.bev, &overlay) {
             Ok(image) => image,
             Err(e) => {
                 self.error.get_or_insert(e.into());
                 return;
             }
         };
-        let path = frame_png(dir, self.bag_index, frame.stamp_ns);
+        let path = frame_png(dir, self.bag_index, stamp_ns);
         match image.save(&path) {
             Ok(()) => self.summary.rendered.push(path),
             Err(source) => {
@@ -332,6 +373,13 @@ impl Harness<'_> {
         match actors {
             Ok(actors) => {
                 insert_bounded(&mut self.pending_truth, stamp_ns, actors);
+                if self
+                    .pending_picture
+                    .as_ref()
+                    .is_some_and(|p| p.stamp_ns == stamp_ns)
+                {
+                    self.flush_picture();
+                }
                 self.try_evaluate(stamp_ns);
             }
             Err(e) => warn!("ground truth at {stamp_ns} ns skipped: {e}"),
@@ -387,13 +435,21 @@ impl ReplaySink for Harness<'_> {
                 }
             }
         }
-        if self.options.evaluate
+        let wants_truth = self.options.evaluate || self.options.render_dir.is_some();
+        if wants_truth
             && *message.topic == *GROUND_TRUTH
             && *message.type_name == *GroundTruthActors::TYPE_NAME
         {
             self.on_ground_truth(pipeline, message);
         }
     }
+}
+
+/// A frame to draw once its ground truth is in.
+struct PendingPicture {
+    stamp_ns: i64,
+    bev: BevTensor,
+    forecasts: Vec<ActorForecast>,
 }
 
 /// Inserts, dropping the oldest entries beyond [`MAX_PENDING_FRAMES`].

@@ -180,9 +180,16 @@ fn every_sweep_is_answered_and_the_vehicles_are_found() {
 
     // Every 10th frame drawn.
     assert_eq!(summary.rendered.len(), sweeps.div_ceil(10) as usize);
+    // Each with the ground truth of its sweep, which the bag holds after the sweep.
     for png in &summary.rendered {
-        let image = image::open(png).expect("a PNG");
-        assert!(image.width() > 0 && image.height() > 0);
+        let image = image::open(png).expect("a PNG").to_rgb8();
+        assert!(
+            image
+                .pixels()
+                .any(|p| *p == interaction_transformer::render::TRUTH),
+            "{} shows no ground truth",
+            png.display()
+        );
     }
 }
 
