@@ -20,7 +20,7 @@ use crate::model::{try_init_seeded, ModelDescription};
 
 /// The weights file inside a weights folder.
 pub const WEIGHTS_FILE: &str = "model.bpk";
-/// The model's description beside it (with the training recipe, see `crate::train`).
+/// The model's description beside it (with the training recipe, which loading ignores).
 pub const CONFIG_FILE: &str = "config.json";
 /// Largest `config.json` read [bytes].
 const MAX_CONFIG_BYTES: u64 = 1 << 20;
