@@ -21,6 +21,7 @@ use interaction_transformer::player::{play_bag, PlayOptions};
 use interaction_transformer::render::{render_scene, RenderConfig, SceneRender};
 use interaction_transformer::replay::harness::{self, HarnessOptions};
 use interaction_transformer::replay::replay_frames;
+use interaction_transformer::replay::sources::{self, score_sources};
 use interaction_transformer::ros::args::NodeArgs;
 use interaction_transformer::shutdown::ShutdownSignal;
 use interaction_transformer::sim::{record_scenario, SimConfig, Split};
@@ -170,8 +171,16 @@ enum Command {
         #[arg(long, default_value = "weights/compact")]
         weights: PathBuf,
         /// `test` or `test-interact` (`val` and `val-interact`, for choosing settings, also work).
-        #[arg(long, value_parser = parse_split)]
-        split: Split,
+        #[arg(long, value_parser = parse_split, required_unless_present = "bags")]
+        split: Option<Split>,
+        /// Score labelled bags instead of a split: each a bag, or a folder of bags of one
+        /// source, replayed through the node's pipeline; one table row per source.
+        #[arg(long, num_args = 1.., conflicts_with = "split")]
+        bags: Vec<PathBuf>,
+        /// With `--bags`: judge only what lies within this front field of view [deg], for
+        /// datasets that label only the front camera's view (KITTI).
+        #[arg(long)]
+        fov_deg: Option<f32>,
         /// Where actors count: `nuscenes` (within 50 m of the ego) or `atg4d` (ahead of it,
         /// within 100 m).
         #[arg(long, default_value = "nuscenes", value_parser = parse_region)]
@@ -608,6 +617,8 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
         Command::Eval {
             weights,
             split,
+            bags,
+            fov_deg,
             region,
             scenes,
             frames_per_scene,
@@ -615,6 +626,39 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             markdown,
         } => {
             let model = TrainedModel::load(&weights, &default_device())?;
+            let write = |path: &PathBuf, text: String| {
+                std::fs::write(path, text)
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))
+            };
+            let Some(split) = split else {
+                let config = PipelineConfig::lidar_only(model.config().perception.clone());
+                let mut pipeline = Pipeline::new(config, Some(Box::new(model)))?;
+                let mut options = HarnessOptions {
+                    progress: true,
+                    ..HarnessOptions::default()
+                };
+                options.breakdown.field_of_view_deg = fov_deg;
+                let shutdown = ShutdownSignal::install()?;
+                let scores = score_sources(&bags, &mut pipeline, &options, Some(&shutdown))?;
+                for score in &scores {
+                    println!(
+                        "## {}
+
+{}",
+                        score.source.display(),
+                        score.summary
+                    );
+                }
+                let table = sources::markdown_table(&scores);
+                println!("{table}");
+                if let Some(path) = json {
+                    write(&path, serde_json::to_string_pretty(&scores)? + "\n")?;
+                }
+                if let Some(path) = markdown {
+                    write(&path, table)?;
+                }
+                return Ok(());
+            };
             let mut options = SplitEval {
                 split,
                 scenes,
@@ -624,10 +668,6 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             options.metrics.region = region;
             let result = evaluate_split(&model, &options, true)?;
             print!("{result}");
-            let write = |path: &PathBuf, text: String| {
-                std::fs::write(path, text)
-                    .map_err(|e| format!("cannot write {}: {e}", path.display()))
-            };
             if let Some(path) = json {
                 write(&path, serde_json::to_string_pretty(&result)? + "\n")?;
             }
@@ -718,6 +758,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 render_dir: render,
                 render_every,
                 progress: true,
+                ..HarnessOptions::default()
             };
             let summary = harness::run(&bags, &mut pipeline, &options, Some(&shutdown))?;
             print!("{summary}");

@@ -8,12 +8,17 @@
 //! reference, `base_link` of the sweep, so the [`EvalRegion`] is around the ego origin.
 
 mod average_precision;
+mod breakdown;
 mod collision;
 mod error;
 mod fixed_recall;
 mod matching;
 mod report;
 
+pub use breakdown::{
+    Breakdown, BreakdownConfig, BreakdownReport, LabelledFrame, LabelledObject, OperatingPoint,
+    RangeRecall, RecallCell,
+};
 pub(crate) use collision::worst_future_iou;
 pub use error::MetricsError;
 pub use report::{

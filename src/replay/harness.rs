@@ -28,7 +28,10 @@ use crate::bev::voxelizer::InvalidConfig;
 use crate::bev::{BevTensor, VoxelizerConfig};
 use crate::evaluation::{frame_eval, ground_truth_in_base};
 use crate::frontend::{BevFrame, FrontendCounters};
-use crate::metrics::{EvalActor, EvalConfig, Evaluator, MetricsError, Report};
+use crate::metrics::{
+    Breakdown, BreakdownConfig, BreakdownReport, EvalActor, EvalConfig, Evaluator, LabelledFrame,
+    LabelledObject, MetricsError, Report,
+};
 use crate::model::ActorForecast;
 use crate::pipeline::{Pipeline, SweepOutputs, ACTORS_TOPIC, MARKERS_TOPIC, OBJECTS_TOPIC};
 use crate::player::topic_qos;
@@ -55,8 +58,11 @@ pub struct HarnessOptions {
     pub record: Option<PathBuf>,
     /// Record the input messages too.
     pub record_inputs: bool,
-    /// Score the outputs against the bag's ground truth ([`GROUND_TRUTH`]).
+    /// Score the outputs against the bag's ground truth ([`GROUND_TRUTH`]): the paper's
+    /// metrics on its vehicles, and the breakdown by range and points on all its objects.
     pub evaluate: bool,
+    /// What the breakdown measures (and where the bags' labels hold).
+    pub breakdown: BreakdownConfig,
     /// Write BEV PNGs here.
     pub render_dir: Option<PathBuf>,
     /// Draw every n-th frame (0 is taken as 1).
@@ -110,6 +116,7 @@ pub struct HarnessSummary {
     pub evaluated_frames: u64,
     pub unmatched_ground_truth: u64,
     pub report: Option<Report>,
+    pub breakdown: Option<BreakdownReport>,
     pub recorded: Option<PathBuf>,
     pub rendered: Vec<PathBuf>,
     pub stopped_early: bool,
@@ -163,6 +170,7 @@ pub fn run(
         latencies_s: Vec::new(),
         pending_frames: BTreeMap::new(),
         pending_truth: BTreeMap::new(),
+        breakdown: Breakdown::default(),
         evaluator: Evaluator::default(),
         bar: progress_bar(options.progress, sweeps_total),
         summary: HarnessSummary {
@@ -215,6 +223,7 @@ pub fn run(
     summary.latency = Percentiles::of(std::mem::take(&mut state.latencies_s));
     if options.evaluate {
         summary.report = Some(state.evaluator.report(&EvalConfig::default())?);
+        summary.breakdown = Some(state.breakdown.report(&options.breakdown)?);
     }
     if let Some(recorder) = state.recorder {
         summary.recorded = Some(recorder.finish()?);
@@ -236,8 +245,9 @@ struct Harness<'a> {
     /// Forecasts by sweep stamp [ns], waiting for their ground truth.
     pending_frames: BTreeMap<i64, Vec<ActorForecast>>,
     /// Ground truth in `base_link` by stamp [ns], waiting for its frame.
-    pending_truth: BTreeMap<i64, Vec<EvalActor>>,
+    pending_truth: BTreeMap<i64, FrameTruth>,
     evaluator: Evaluator,
+    breakdown: Breakdown,
     bar: ProgressBar,
     summary: HarnessSummary,
     /// A frame due for drawing, waiting for its ground truth.
@@ -278,7 +288,7 @@ impl Harness<'_> {
         self.flush_picture();
         match self.pending_truth.get(&frame.stamp_ns) {
             Some(truth) => {
-                let truth = truth.clone();
+                let truth = truth.actors.clone();
                 self.draw(frame.stamp_ns, frame.tensor, forecasts, &truth);
             }
             None => {
@@ -294,8 +304,8 @@ impl Harness<'_> {
     /// Draws the picture waiting for its ground truth, with the truth if it has come.
     fn flush_picture(&mut self) {
         if let Some(picture) = self.pending_picture.take() {
-            let truth = self.pending_truth.get(&picture.stamp_ns).cloned();
-            let truth = truth.unwrap_or_default();
+            let truth = self.pending_truth.get(&picture.stamp_ns);
+            let truth = truth.map(|t| t.actors.clone()).unwrap_or_default();
             self.draw(picture.stamp_ns, &picture.bev, &picture.forecasts, &truth);
         }
     }
@@ -336,10 +346,34 @@ impl Harness<'_> {
         ) else {
             return;
         };
-        let frame = frame_eval(actors, truth.clone());
+        let vehicles = truth
+            .actors
+            .iter()
+            .zip(&truth.is_vehicle)
+            .filter(|(_, &v)| v)
+            .map(|(a, _)| a.clone())
+            .collect();
+        let labelled = LabelledFrame {
+            detections: actors.iter().map(|f| (f.bbox, f.score)).collect(),
+            objects: truth
+                .actors
+                .iter()
+                .zip(&truth.is_vehicle)
+                .map(|(a, &is_vehicle)| LabelledObject {
+                    bbox: a.bbox,
+                    num_lidar_points: a.num_lidar_points,
+                    is_vehicle,
+                })
+                .collect(),
+        };
+        let frame = frame_eval(actors, vehicles);
         self.pending_frames.remove(&stamp_ns);
         self.pending_truth.remove(&stamp_ns);
-        match self.evaluator.add(frame) {
+        match self
+            .evaluator
+            .add(frame)
+            .and_then(|()| self.breakdown.add(labelled))
+        {
             Ok(()) => self.summary.evaluated_frames += 1,
             Err(e) => {
                 self.error.get_or_insert(e.into());
@@ -372,7 +406,16 @@ impl Harness<'_> {
         };
         match actors {
             Ok(actors) => {
-                insert_bounded(&mut self.pending_truth, stamp_ns, actors);
+                let is_vehicle = truth
+                    .actors
+                    .iter()
+                    .map(|a| a.classification.is_vehicle())
+                    .collect();
+                insert_bounded(
+                    &mut self.pending_truth,
+                    stamp_ns,
+                    FrameTruth { actors, is_vehicle },
+                );
                 if self
                     .pending_picture
                     .as_ref()
@@ -445,6 +488,12 @@ impl ReplaySink for Harness<'_> {
     }
 }
 
+/// One frame's labelled objects, and which of them are vehicles (the detector's classes).
+struct FrameTruth {
+    actors: Vec<EvalActor>,
+    is_vehicle: Vec<bool>,
+}
+
 /// A frame to draw once its ground truth is in.
 struct PendingPicture {
     stamp_ns: i64,
@@ -509,6 +558,9 @@ impl fmt::Display for HarnessSummary {
                 self.evaluated_frames, self.unmatched_ground_truth
             )?;
             write!(f, "{report}")?;
+            if let Some(breakdown) = &self.breakdown {
+                write!(f, "\n{}", breakdown.to_markdown())?;
+            }
         }
         if self.stopped_early {
             writeln!(f, "stopped early (signal)")?;

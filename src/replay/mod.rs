@@ -3,6 +3,7 @@
 //! runs it with the node's model and records, scores and draws what comes out ([`harness`]).
 
 pub mod harness;
+pub mod sources;
 
 use std::time::{Duration, Instant};
 

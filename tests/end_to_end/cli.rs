@@ -156,3 +156,52 @@ fn the_node_refuses_perception_parameters_that_do_not_match_its_weights() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("trained on another BEV input"), "{stderr}");
 }
+
+#[test]
+fn eval_scores_labelled_bags_by_source_and_field_of_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |fov: Option<&str>| {
+        let markdown = dir.path().join("real.md");
+        let json = dir.path().join("real.json");
+        let mut args = vec![
+            "eval",
+            "--bags",
+            "bags/sim_test_20003",
+            "--markdown",
+            markdown.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+        ];
+        if let Some(fov) = fov {
+            args.extend(["--fov-deg", fov]);
+        }
+        let text = stdout(&itx(&args));
+        assert!(text.contains("False positives within 30 m"), "{text}");
+        let table = std::fs::read_to_string(&markdown).unwrap();
+        assert!(
+            table
+                .lines()
+                .any(|l| l.starts_with("| sim_test_20003 | 15 |")),
+            "{table}"
+        );
+        let scores: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let breakdown = &scores[0]["summary"]["breakdown"];
+        let near = &breakdown["recall"][0]["cells"][0];
+        let (found, vehicles) = (
+            near["found"].as_u64().unwrap(),
+            near["vehicles"].as_u64().unwrap(),
+        );
+        assert!(vehicles > 0 && found <= vehicles, "{near}");
+        vehicles
+    };
+    let all_around = run(None);
+    let front = run(Some("90"));
+    assert!(
+        front < all_around,
+        "a 90° front view judges fewer vehicles: {front} of {all_around}"
+    );
+    // Neither a split nor bags is an error that says so.
+    let output = itx(&["eval"]);
+    assert!(!output.status.success());
+}

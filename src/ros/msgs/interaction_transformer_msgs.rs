@@ -23,6 +23,14 @@ impl ActorClass {
     pub const VAN: u8 = 2;
     pub const TRUCK: u8 = 3;
     pub const BUS: u8 = 4;
+    pub const PEDESTRIAN: u8 = 5;
+    pub const CYCLIST: u8 = 6;
+
+    /// Whether this is one of the detector's classes: a vehicle, of a known type or not.
+    /// People and cyclists appear only in ground truth.
+    pub fn is_vehicle(&self) -> bool {
+        self.value <= Self::BUS
+    }
 
     /// The message of a class; `None` (not classified) is `UNKNOWN`.
     pub fn of(class: Option<VehicleClass>) -> Self {
