@@ -21,6 +21,11 @@ pub enum RosArgsError {
     UnknownFlag(String),
     #[error("remapping `{0}` is not of the form from:=to")]
     BadRemap(String),
+    #[error(
+        "remapping `{rule}` starts with your home directory {home}: the shell expanded `~`; \
+         quote the rule, e.g. -r '~/input/pointcloud:=/lidar/points'"
+    )]
+    TildeExpanded { rule: String, home: String },
     #[error("only one --params-file is supported, got `{first}` and `{second}`")]
     SeveralParamFiles { first: PathBuf, second: PathBuf },
     #[error("invalid ROS name `{name}`: {reason}")]
@@ -60,6 +65,14 @@ impl NodeArgs {
     /// Parses the node's arguments: any number of `--ros-args ... [--]` sections; nothing
     /// outside them is accepted.
     pub fn parse<S: AsRef<str>>(args: impl IntoIterator<Item = S>) -> Result<Self, RosArgsError> {
+        Self::parse_with_home(args, std::env::var("HOME").ok().as_deref())
+    }
+
+    /// [`Self::parse`], refusing remappings that start with `home` (a `~` the shell expanded).
+    fn parse_with_home<S: AsRef<str>>(
+        args: impl IntoIterator<Item = S>,
+        home: Option<&str>,
+    ) -> Result<Self, RosArgsError> {
         let mut parsed = Self::default();
         let mut in_ros_args = false;
         let mut args = args.into_iter().map(|a| a.as_ref().to_owned());
@@ -70,6 +83,14 @@ impl NodeArgs {
                 _ if !in_ros_args => return Err(RosArgsError::Unexpected(arg)),
                 "-r" | "--remap" => {
                     let rule = args.next().ok_or(RosArgsError::MissingValue(arg))?;
+                    if let Some(home) = home.filter(|h| h.len() > 1) {
+                        if rule.starts_with(&format!("{}/", home.trim_end_matches('/'))) {
+                            return Err(RosArgsError::TildeExpanded {
+                                rule,
+                                home: home.to_owned(),
+                            });
+                        }
+                    }
                     parsed.add_remap(&rule)?;
                 }
                 "-p" | "--param" => {
@@ -205,7 +226,21 @@ mod tests {
     use super::*;
 
     fn parse(line: &str) -> Result<NodeArgs, RosArgsError> {
-        NodeArgs::parse(line.split_whitespace())
+        NodeArgs::parse_with_home(line.split_whitespace(), Some("/home/ada"))
+    }
+
+    #[test]
+    fn a_tilde_the_shell_expanded_is_refused_with_the_fix() {
+        // bash turns `-r ~/input/pointcloud:=/lidar` into this.
+        let err = parse("--ros-args -r /home/ada/input/pointcloud:=/lidar").unwrap_err();
+        assert!(matches!(err, RosArgsError::TildeExpanded { .. }), "{err}");
+        assert!(err.to_string().contains("quote the rule"), "{err}");
+        // Quoted, the node's private name resolves as meant.
+        let args = parse("--ros-args -r ~/input/pointcloud:=/lidar").unwrap();
+        assert_eq!(args.resolve("~/input/pointcloud").unwrap(), "/lidar");
+        // A home of `/` (some service users) refuses nothing.
+        let args = NodeArgs::parse_with_home(["--ros-args", "-r", "/a:=/b"], Some("/")).unwrap();
+        assert_eq!(args.resolve("/a").unwrap(), "/b");
     }
 
     #[test]

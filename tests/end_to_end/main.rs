@@ -8,5 +8,6 @@ mod cli;
 mod committed_results;
 mod docs;
 mod eval_cli;
+mod launch;
 mod render;
 mod replay;

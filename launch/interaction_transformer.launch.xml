@@ -1,0 +1,17 @@
+<!-- The interaction_transformer node as ROS 2 launches perception nodes:
+       ros2 launch launch/interaction_transformer.launch.xml input_pointcloud:=/sensing/lidar/pointcloud
+     `itx` must be on PATH (cargo install, from the repository, puts it there). The weights and the
+     parameter file are found relative to the directory the launch is started from, or given
+     as arguments. The remapped names are the node's own topics (docs/node.md); the process is
+     restarted if it exits. -->
+<launch>
+  <arg name="namespace" default="/perception" description="namespace of the node"/>
+  <arg name="input_pointcloud" default="/lidar/points" description="sensor_msgs/PointCloud2 sweeps"/>
+  <arg name="input_map" default="/map" description="grid_map_msgs/GridMap of drivable area and lanes"/>
+  <arg name="output_objects" default="/perception/object_recognition/objects" description="autoware_perception_msgs/PredictedObjects"/>
+  <arg name="params_file" default="params/node.yaml" description="the node's parameter file"/>
+  <arg name="weights" default="weights/compact/model.bpk" description="model weights, config.json beside them"/>
+
+  <executable name="interaction_transformer" output="screen" respawn="true" respawn_delay="2.0"
+              cmd="itx node --ros-args -r __ns:=$(var namespace) --params-file $(var params_file) -p node.weights:=$(var weights) -r ~/input/pointcloud:=$(var input_pointcloud) -r ~/input/map:=$(var input_map) -r ~/output/objects:=$(var output_objects)"/>
+</launch>
