@@ -55,11 +55,13 @@ impl NodeCounters {
 
 /// What the report says besides the counters.
 #[derive(Debug, Clone, Copy)]
-pub struct Health {
+pub struct Health<'a> {
     pub has_model: bool,
     pub has_map: bool,
     /// Processing time of the newest frame [ms].
     pub last_processing_time_ms: Option<f64>,
+    /// The sweep topic, while no sweep arrives on it.
+    pub silent_input: Option<&'a str>,
 }
 
 /// The `/diagnostics` message for `node_fqn` at wall-clock time `stamp`.
@@ -67,14 +69,20 @@ pub fn diagnostic_array(
     node_fqn: &str,
     stamp: Time,
     counters: &NodeCounters,
-    health: Health,
+    health: Health<'_>,
 ) -> DiagnosticArray {
     let mut problems = vec![];
+    if let Some(topic) = health.silent_input {
+        problems.push(format!(
+            "no sweep for {} s on {topic}",
+            super::silence::SILENCE_AFTER.as_secs()
+        ));
+    }
     if !health.has_model {
-        problems.push("no model: front end only, no ~/output/*");
+        problems.push("no model: front end only, no ~/output/*".to_owned());
     }
     if !health.has_map {
-        problems.push("no map received: map channels are zero");
+        problems.push("no map received: map channels are zero".to_owned());
     }
     let (level, message) = if problems.is_empty() {
         (DiagnosticStatus::OK, "running".to_owned())
@@ -129,11 +137,19 @@ mod tests {
             has_model: false,
             has_map: true,
             last_processing_time_ms: Some(1.25),
+            silent_input: Some("/perception/itx/input/pointcloud"),
         };
         let array = diagnostic_array("/perception/itx", Time::from_nanos(5), &counters, health);
         let status = &array.status[0];
         assert_eq!(status.level, DiagnosticStatus::WARN);
         assert!(status.message.contains("no model"), "{}", status.message);
+        assert!(
+            status
+                .message
+                .contains("no sweep for 5 s on /perception/itx/input/pointcloud"),
+            "{}",
+            status.message
+        );
         assert_eq!(status.name, "perception/itx: pipeline");
         let value = |key: &str| {
             status

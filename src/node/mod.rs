@@ -18,6 +18,7 @@ mod inputs;
 mod params;
 mod publishers;
 mod rate_limit;
+mod silence;
 pub mod topics;
 mod worker;
 
@@ -47,6 +48,7 @@ use inbox::Inbox;
 use inputs::{Input, Subscriptions};
 use publishers::Publishers;
 use rate_limit::RateLimit;
+use silence::SweepWatch;
 use worker::{SweepJob, Worker};
 
 /// How often the DDS task checks for a shutdown request.
@@ -147,7 +149,10 @@ pub fn run_node_with(
     let inbox = Arc::new(Inbox::new(settings.node.input_queue_depth));
     let undecodable = Arc::new(AtomicU64::new(0));
     let (output_tx, mut output_rx) = mpsc::channel(16);
+    let pointcloud_topic = args.resolve(topics::POINTCLOUD)?;
+    let mut sweep_watch = SweepWatch::new(pointcloud_topic.clone());
     let worker = Worker {
+        silent_input: (sweep_watch.silent_flag(), pointcloud_topic),
         pipeline,
         config: settings.node.clone(),
         node_fqn: args.fully_qualified_name(),
@@ -173,6 +178,7 @@ pub fn run_node_with(
             tokio::select! {
                 Some(input) = inputs.next() => match input {
                     Input::Sweep(msg, info) => {
+                        sweep_watch.sweep_arrived();
                         inbox.put_sweep(SweepJob {
                             msg,
                             received_at: Instant::now(),
@@ -189,7 +195,13 @@ pub fn run_node_with(
                     }
                 },
                 Some(output) = output_rx.recv() => publishers.publish(output),
-                _ = stop_poll.tick() => {}
+                _ = stop_poll.tick() => sweep_watch.check(|| {
+                    context
+                        .discovered_topics()
+                        .into_iter()
+                        .map(|t| (t.name, t.type_name))
+                        .collect()
+                }),
             }
         }
         inbox.close();

@@ -3,7 +3,7 @@
 //! for publishing. It runs off the DDS thread so a slow frame never stalls reception.
 
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -68,6 +68,8 @@ pub enum Output {
 /// The worker's state.
 pub struct Worker {
     pub pipeline: Pipeline,
+    /// Set while no sweep arrives on the named topic.
+    pub silent_input: (Arc<AtomicBool>, String),
     pub config: NodeConfig,
     pub node_fqn: String,
     pub inbox: Arc<Inbox<StateUpdate, SweepJob>>,
@@ -167,6 +169,11 @@ impl Worker {
             has_model: self.pipeline.has_model(),
             has_map: self.pipeline.frontend().has_map(),
             last_processing_time_ms: run.last_processing_time_ms,
+            silent_input: self
+                .silent_input
+                .0
+                .load(Ordering::Relaxed)
+                .then_some(self.silent_input.1.as_str()),
         };
         diagnostic_array(&self.node_fqn, wall_clock_now(), &counters, health)
     }

@@ -121,3 +121,36 @@ netns_test!(faults_are_counted_and_the_node_keeps_publishing, domain 42, {
     assert_eq!(diagnostic_value(&reports, "camera_errors"), Some(1));
     assert_eq!(diagnostic_value(&reports, "undecodable_samples"), Some(1));
 });
+
+netns_test!(a_silent_sweep_topic_is_named_in_the_diagnostics_until_sweeps_arrive, domain 49, {
+    let node = RunningNode::start(&["-p", "node.diagnostics_period_s:=0.2"]);
+    let mut probe = Probe::new("silence_probe");
+    let diagnostics = probe.subscribe::<DiagnosticArray>("/diagnostics", reliable_qos(10));
+    // Sweeps on a topic the node does not listen to (an unremapped driver).
+    let elsewhere = probe.publisher::<PointCloud2>("/lidar/points", reliable_qos(5));
+    let listened = probe.publisher::<PointCloud2>(&format!("{NODE}/input/pointcloud"), reliable_qos(5));
+    let message = |reports: &[DiagnosticArray]| {
+        reports
+            .last()
+            .and_then(|r| r.status.first())
+            .map(|s| s.message.clone())
+            .unwrap_or_default()
+    };
+    let silent = format!("no sweep for 5 s on {NODE}/input/pointcloud");
+    for k in 0..30 {
+        elsewhere.publish(cloud(T0_NS + k * 100 * MS, "lidar", 10)).unwrap();
+        std::thread::sleep(Duration::from_millis(250));
+    }
+    let reports = diagnostics.wait_for(Duration::from_secs(5), |r| message(r).contains(&silent));
+    assert!(message(&reports).contains(&silent), "{}", message(&reports));
+    // Once sweeps arrive where the node listens, it says so no more.
+    for k in 0..8 {
+        listened.publish(cloud(T0_NS + k * 100 * MS, "lidar", 10)).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let reports = diagnostics.wait_for(Duration::from_secs(5), |r| {
+        !r.is_empty() && !message(r).contains("no sweep")
+    });
+    assert!(!message(&reports).contains("no sweep"), "{}", message(&reports));
+    node.stop();
+});
