@@ -147,14 +147,21 @@ impl Frontend {
     }
 
     /// A `/tf` (`is_static` false) or `/tf_static` message; returns the transforms stored.
+    /// Only a valid message moves the newest stamp, so a rejected one stamped in the future
+    /// cannot make the next valid one look like a jump back in time.
     pub fn on_tf(&mut self, msg: &TFMessage, is_static: bool) -> Result<usize, FrontendError> {
-        if !is_static {
-            self.detect_time_jump(msg);
-        }
-        self.tf.insert_message(msg, is_static).map_err(|e| {
+        let stored = self.tf.insert_message(msg, is_static).map_err(|e| {
             self.counters.tf_errors += 1;
-            e.into()
-        })
+            FrontendError::from(e)
+        })?;
+        if !is_static && self.jumped_back(msg) {
+            // The history was cleared with the message in it: store it again.
+            return self
+                .tf
+                .insert_message(msg, false)
+                .map_err(FrontendError::from);
+        }
+        Ok(stored)
     }
 
     /// A new map; replaces the previous one.
@@ -247,19 +254,22 @@ impl Frontend {
         })
     }
 
-    fn detect_time_jump(&mut self, msg: &TFMessage) {
+    /// Records the newest stamp of a valid `/tf` message; when it lies more than
+    /// [`TIME_JUMP_BACK_NS`] behind the newest so far, clears the dynamic history and the sweeps
+    /// and returns true.
+    fn jumped_back(&mut self, msg: &TFMessage) -> bool {
         let Some(stamp_ns) = msg
             .transforms
             .iter()
             .map(|t| t.header.stamp.as_nanos())
             .max()
         else {
-            return;
+            return false;
         };
-        if self
+        let jumped = self
             .newest_tf_stamp_ns
-            .is_some_and(|newest| stamp_ns < newest - TIME_JUMP_BACK_NS)
-        {
+            .is_some_and(|newest| stamp_ns < newest - TIME_JUMP_BACK_NS);
+        if jumped {
             self.tf.clear();
             self.sweeps.clear();
             self.counters.time_jumps_back += 1;
@@ -270,5 +280,68 @@ impl Frontend {
                     .map_or(stamp_ns, |n| n.max(stamp_ns)),
             );
         }
+        jumped
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ros::msgs::builtin_interfaces::Time;
+    use crate::ros::msgs::geometry_msgs::{Quaternion, Transform, TransformStamped, Vector3};
+    use crate::ros::msgs::std_msgs::Header;
+
+    fn tf(stamp_ns: i64, rotation_w: f64) -> TFMessage {
+        TFMessage {
+            transforms: vec![TransformStamped {
+                header: Header {
+                    stamp: Time::from_nanos(stamp_ns),
+                    frame_id: "map".into(),
+                },
+                child_frame_id: "base_link".into(),
+                transform: Transform {
+                    translation: Vector3::default(),
+                    rotation: Quaternion {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 0.0,
+                        w: rotation_w,
+                    },
+                },
+            }],
+        }
+    }
+
+    #[test]
+    fn a_rejected_transform_stamped_in_the_future_does_not_wipe_the_history() {
+        const T0_NS: i64 = 1_700_000_000_000_000_000;
+        let mut frontend = Frontend::new(PerceptionConfig::default()).unwrap();
+        frontend.on_tf(&tf(T0_NS, 1.0), false).unwrap();
+        // Invalid (a NaN rotation), stamped 100 s ahead: rejected, and the newest stamp stays.
+        assert!(frontend
+            .on_tf(&tf(T0_NS + 100_000_000_000, f64::NAN), false)
+            .is_err());
+        frontend
+            .on_tf(&tf(T0_NS + 100_000_000, 1.0), false)
+            .unwrap();
+        assert_eq!(frontend.counters().time_jumps_back, 0);
+        assert_eq!(frontend.counters().tf_errors, 1);
+        assert!(
+            frontend.tf().lookup("map", "base_link", T0_NS).is_ok(),
+            "history kept"
+        );
+        // A real jump back (a looped bag) still resets the history, keeping the new sample.
+        frontend
+            .on_tf(&tf(T0_NS - 60_000_000_000, 1.0), false)
+            .unwrap();
+        assert_eq!(frontend.counters().time_jumps_back, 1);
+        assert!(frontend
+            .tf()
+            .lookup("map", "base_link", T0_NS - 60_000_000_000)
+            .is_ok());
+        assert!(
+            frontend.tf().lookup("map", "base_link", T0_NS).is_err(),
+            "old history gone"
+        );
     }
 }

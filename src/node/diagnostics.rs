@@ -165,6 +165,7 @@ mod tests {
         assert_eq!(status.values.len(), counters.key_values().len() + 1);
         let healthy = Health {
             has_model: true,
+            silent_input: None,
             ..health
         };
         let array = diagnostic_array("/itx", Time::default(), &counters, healthy);

@@ -93,7 +93,11 @@ pub fn decode_point_cloud(
         time_offset_s: layout.time.map(|_| Vec::with_capacity(n)),
     };
     let stamp = StampSplit::new(msg.header.stamp);
-    let dropped_non_finite = if msg.is_bigendian {
+    // An empty cloud reads no row: `width = 0` with `height = u32::MAX` passes every size
+    // check and would otherwise loop over four billion empty rows.
+    let dropped_non_finite = if n == 0 {
+        0
+    } else if msg.is_bigendian {
         decode_rows::<BigEndian>(&msg.data, &shape, &layout, stamp, &mut points)
     } else {
         decode_rows::<LittleEndian>(&msg.data, &shape, &layout, stamp, &mut points)

@@ -632,3 +632,25 @@ fn hundred_thousand_point_sweep_decodes_exactly() {
         assert_eq!(intensity[i], (i % 256) as f32);
     }
 }
+
+#[test]
+fn an_empty_cloud_of_four_billion_rows_decodes_at_once() {
+    let msg = PointCloud2 {
+        height: u32::MAX,
+        width: 0,
+        row_step: 0,
+        ..cloud(xyz_f32_fields(), 12, 12, false, &[vec![]])
+    };
+    let (done, wait) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = done.send(decode_point_cloud(&msg, &PointCloudLimits::default()));
+    });
+    // A hang detector, not a benchmark: decoding nothing takes microseconds, the row loop
+    // it replaces seconds.
+    let decoded = wait
+        .recv_timeout(std::time::Duration::from_secs(2))
+        .expect("decoding an empty cloud does not stall")
+        .unwrap();
+    assert!(decoded.points.xyz_m.is_empty());
+    assert_eq!(decoded.stats.total, 0);
+}
