@@ -17,6 +17,9 @@ use crate::sweeps::SweepConfig;
 
 /// Largest parameter file read [bytes].
 const MAX_PARAMS_FILE_BYTES: u64 = 1 << 20;
+/// Most `.`-separated parts of a parameter name (ours have three): nesting a name is
+/// recursive, so a name of thousands of parts must be refused, not followed.
+const MAX_NAME_PARTS: usize = 16;
 
 /// Errors reading or checking parameters.
 #[derive(Debug, Error)]
@@ -77,7 +80,10 @@ impl RosParams {
             let Value::Mapping(map) = body else {
                 return Err(layout(format!("`{wanted}.ros__parameters` is not a map")));
             };
-            flatten("", map, &mut params.values);
+            flatten("", map, &mut params.values).map_err(|e| match e {
+                ConfigError::Invalid(reason) => layout(reason),
+                other => other,
+            })?;
         }
         Ok(params)
     }
@@ -87,6 +93,7 @@ impl RosParams {
         let (name, value) = assignment.split_once(":=").ok_or_else(|| {
             ConfigError::Invalid(format!("`{assignment}` is not of the form name:=value"))
         })?;
+        check_name(name)?;
         let value = serde_yaml_ng::from_str(value)
             .map_err(|e| ConfigError::Invalid(format!("value of `{name}`: {e}")))?;
         self.values.insert(name.to_owned(), value);
@@ -107,7 +114,22 @@ impl RosParams {
     }
 }
 
-fn flatten(prefix: &str, map: &Mapping, out: &mut BTreeMap<String, Value>) {
+fn check_name(name: &str) -> Result<(), ConfigError> {
+    let parts = name.split('.').count();
+    if parts > MAX_NAME_PARTS {
+        let shown: String = name.chars().take(40).collect();
+        return Err(ConfigError::Invalid(format!(
+            "parameter name `{shown}…` has {parts} parts, more than {MAX_NAME_PARTS}"
+        )));
+    }
+    Ok(())
+}
+
+fn flatten(
+    prefix: &str,
+    map: &Mapping,
+    out: &mut BTreeMap<String, Value>,
+) -> Result<(), ConfigError> {
     for (key, value) in map {
         let key = match key {
             Value::String(s) => s.clone(),
@@ -121,13 +143,15 @@ fn flatten(prefix: &str, map: &Mapping, out: &mut BTreeMap<String, Value>) {
         } else {
             format!("{prefix}.{key}")
         };
+        check_name(&name)?;
         match value {
-            Value::Mapping(inner) => flatten(&name, inner, out),
+            Value::Mapping(inner) => flatten(&name, inner, out)?,
             leaf => {
                 out.insert(name, leaf.clone());
             }
         }
     }
+    Ok(())
 }
 
 fn insert_nested(map: &mut Mapping, dotted: &str, value: Value) {
@@ -219,6 +243,26 @@ mod tests {
             .to_string();
         assert!(err.contains("bev.z_bin_m") && err.contains("> 0"), "{err}");
         assert!(params.set_override("bev.z_bin_m=1").is_err());
+    }
+
+    #[test]
+    fn a_parameter_name_of_half_a_million_parts_is_refused() {
+        let deep = format!("bev{}:=1", ".a".repeat(500_000));
+        let err = RosParams::default().set_override(&deep).unwrap_err();
+        assert!(err.to_string().contains("more than 16"), "{err}");
+        // YAML's explicit-key form takes a key of any length.
+        let key = &deep[..deep.len() - 3];
+        let file = write(&format!(
+            "/**:\n  ros__parameters:\n    ? \"{key}\"\n    : 1\n"
+        ));
+        let err = RosParams::from_file(file.path(), "n").unwrap_err();
+        assert!(err.to_string().contains("more than 16"), "{err}");
+        // Sixteen parts still nest.
+        let mut params = RosParams::default();
+        params
+            .set_override(&format!("bev{}:=1", ".a".repeat(15)))
+            .unwrap();
+        assert!(params.section::<serde_yaml_ng::Value>("bev").is_ok());
     }
 
     #[test]
