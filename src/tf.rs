@@ -21,6 +21,9 @@ use crate::ros::msgs::tf2_msgs::TFMessage;
 /// Quaternions whose norm is further than this from 1 are rejected, not normalized: like tf2,
 /// such a rotation signals a bug upstream rather than rounding.
 const MAX_QUATERNION_NORM_ERROR: f64 = 1e-3;
+/// Longest frame id accepted [bytes]: real ones are a few dozen, and every stored sample keeps
+/// its frames' names.
+pub const MAX_FRAME_ID_BYTES: usize = 256;
 
 /// Bounds of the buffer.
 #[derive(Debug, Clone, PartialEq)]
@@ -139,12 +142,17 @@ fn validate(transform: &TransformStamped) -> Result<Validated<'_>, TfError> {
     let parent = strip_slash(&transform.header.frame_id);
     let child = strip_slash(&transform.child_frame_id);
     let stamp_ns = transform.header.stamp.as_nanos();
+    // Names in errors are cut, so that an oversized one is not copied into every log line.
+    let shown = |frame: &str| frame.chars().take(64).collect::<String>();
     let invalid = |reason| TfError::InvalidTransform {
-        parent: parent.to_owned(),
-        child: child.to_owned(),
+        parent: shown(parent),
+        child: shown(child),
         stamp_ns,
         reason,
     };
+    if parent.len() > MAX_FRAME_ID_BYTES || child.len() > MAX_FRAME_ID_BYTES {
+        return Err(invalid("frame id longer than 256 bytes"));
+    }
     if parent.is_empty() || child.is_empty() {
         return Err(invalid("empty frame id"));
     }
@@ -503,5 +511,19 @@ mod tests {
         assert!((yaw_rad(&mid.rotation).abs() - std::f64::consts::PI).abs() < 1e-9);
         let same = interpolate(&a, &a, 0.3);
         assert!((yaw_rad(&same.rotation) - 170f64.to_radians()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_oversized_frame_id_is_refused_and_cut_in_the_error() {
+        use crate::ros::msgs::geometry_msgs::TransformStamped;
+        let mut transform = TransformStamped::default();
+        transform.header.frame_id = "map".into();
+        transform.child_frame_id = "x".repeat(MAX_FRAME_ID_BYTES + 1);
+        transform.transform.rotation.w = 1.0;
+        let err = validate(&transform).err().expect("refused");
+        assert!(err.to_string().contains("longer than 256 bytes"), "{err}");
+        assert!(err.to_string().len() < 300, "the name is cut: {err}");
+        transform.child_frame_id = "x".repeat(MAX_FRAME_ID_BYTES);
+        assert!(validate(&transform).is_ok());
     }
 }
