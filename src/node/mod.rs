@@ -67,6 +67,8 @@ pub enum NodeError {
     Dds(#[from] DdsError),
     #[error(transparent)]
     Model(#[from] ModelError),
+    #[error("the worker thread panicked ({0}): no output would be published any more")]
+    WorkerPanicked(String),
     #[error("cannot {what}: {source}")]
     Io {
         what: &'static str,
@@ -194,7 +196,12 @@ pub fn run_node_with(
                         }
                     }
                 },
-                Some(output) = output_rx.recv() => publishers.publish(output),
+                output = output_rx.recv() => match output {
+                    Some(output) => publishers.publish(output),
+                    // The worker is gone (it panicked): stop, so the process exits with an
+                    // error and a supervisor (`respawn` in the launch file) restarts it.
+                    None => break,
+                },
                 _ = stop_poll.tick() => sweep_watch.check(|| {
                     context
                         .discovered_topics()
@@ -211,10 +218,14 @@ pub fn run_node_with(
         }
         spinner.abort();
     });
-    let counters = worker.join().unwrap_or_else(|_| {
-        warn!("the worker thread panicked");
-        NodeCounters::default()
-    });
+    let counters = worker.join().map_err(|panic| {
+        let reason = panic
+            .downcast_ref::<&str>()
+            .map(|s| (*s).to_owned())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "no message".into());
+        NodeError::WorkerPanicked(reason)
+    })?;
     info!(?counters, "stopped");
     Ok(counters)
 }

@@ -11,6 +11,12 @@ use interaction_transformer::ros::msgs::std_msgs::Header;
 use interaction_transformer::ros::msgs::tf2_msgs::TFMessage;
 use interaction_transformer::ros::msgs::RosMessage;
 
+use interaction_transformer::frontend::BevFrame;
+use interaction_transformer::model::ActorForecast;
+use interaction_transformer::node::NodeError;
+use interaction_transformer::pipeline::{ActorPredictor, CameraSnapshot, PredictError};
+use interaction_transformer::ros::msgs::interaction_transformer_msgs::PredictedActors;
+
 use crate::fixtures::{
     base_from_lidar, cloud, diagnostic_value, header, map_from_base, tf, Probe, RunningNode,
 };
@@ -153,4 +159,52 @@ netns_test!(a_silent_sweep_topic_is_named_in_the_diagnostics_until_sweeps_arrive
     });
     assert!(!message(&reports).contains("no sweep"), "{}", message(&reports));
     node.stop();
+});
+
+/// Answers two sweeps, then panics: a bug in a model.
+struct PanicsOnThirdCall(u32);
+
+impl ActorPredictor for PanicsOnThirdCall {
+    fn predict(
+        &mut self,
+        _frame: &BevFrame<'_>,
+        _cameras: &[CameraSnapshot<'_>],
+    ) -> Result<Vec<ActorForecast>, PredictError> {
+        self.0 += 1;
+        assert!(self.0 < 3, "a bug in the model");
+        Ok(Vec::new())
+    }
+}
+
+netns_test!(a_panicking_model_stops_the_node_with_an_error_so_it_is_restarted, domain 50, {
+    let node = RunningNode::start_with_predictor(&[], Some(Box::new(PanicsOnThirdCall(0))), None);
+    let mut probe = Probe::new("panic_probe");
+    let actors = probe.subscribe::<PredictedActors>(&format!("{NODE}/output/actors"), reliable_qos(10));
+    let tf_static = probe.publisher::<TFMessage>("/tf_static", latched_qos(1));
+    let tf_pub = probe.publisher::<TFMessage>("/tf", reliable_qos(100));
+    let sweeps = probe.publisher::<PointCloud2>(&format!("{NODE}/input/pointcloud"), reliable_qos(5));
+    std::thread::sleep(Duration::from_secs(2));
+    tf_static.publish(tf("base_link", "lidar", T0_NS, &base_from_lidar())).unwrap();
+    for k in 0..40 {
+        let t = T0_NS + k * 50 * MS;
+        tf_pub.publish(tf("map", "base_link", t, &map_from_base(t))).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    for k in 0..10 {
+        if node.has_stopped() {
+            break;
+        }
+        sweeps.publish(cloud(T0_NS + (10 + k) * 100 * MS, "lidar", 100)).unwrap();
+        std::thread::sleep(Duration::from_millis(400));
+    }
+    assert_eq!(actors.snapshot().len(), 2, "two frames answered before the panic");
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while !node.has_stopped() {
+        assert!(std::time::Instant::now() < deadline, "the node kept running without a worker");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    match node.finish() {
+        Err(NodeError::WorkerPanicked(reason)) => assert!(reason.contains("a bug in the model"), "{reason}"),
+        other => panic!("expected the worker's panic, got {other:?}"),
+    }
 });

@@ -7,6 +7,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::node::{run_node_with, NodeCounters, NodeError, NodeSettings};
 use interaction_transformer::pipeline::ActorPredictor;
@@ -54,18 +55,28 @@ impl RunningNode {
     }
 
     fn start_with(extra: &[&str], model: Option<TrainedModel>) -> Self {
-        let perception = format!(
+        let perception = model.as_ref().map(|m| m.config().perception.clone());
+        let predictor = model.map(|m| Box::new(m) as Box<dyn ActorPredictor>);
+        Self::start_with_predictor(extra, predictor, perception)
+    }
+
+    /// The node running `predictor` (if any) on `perception`, by default the compact BEV input.
+    pub fn start_with_predictor(
+        extra: &[&str],
+        predictor: Option<Box<dyn ActorPredictor>>,
+        perception: Option<PerceptionConfig>,
+    ) -> Self {
+        let compact = format!(
             "node.perception_params:={}",
             repo("params/compact.param.yaml")
         );
-        let mut line = vec!["--ros-args", "-p", perception.as_str()];
+        let mut line = vec!["--ros-args", "-p", compact.as_str()];
         line.extend_from_slice(extra);
         let args = NodeArgs::parse(line).expect("valid ROS arguments");
         let mut settings = NodeSettings::load(&args).expect("valid parameters");
-        if let Some(model) = &model {
-            settings.perception = Some(model.config().perception.clone());
+        if perception.is_some() {
+            settings.perception = perception;
         }
-        let predictor = model.map(|m| Box::new(m) as Box<dyn ActorPredictor>);
         let stop = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&stop);
         let thread = std::thread::spawn(move || {
@@ -74,6 +85,17 @@ impl RunningNode {
             })
         });
         Self { stop, thread }
+    }
+
+    /// Whether the node has stopped by itself.
+    pub fn has_stopped(&self) -> bool {
+        self.thread.is_finished()
+    }
+
+    /// Stops the node and returns how it ended.
+    pub fn finish(self) -> Result<NodeCounters, NodeError> {
+        self.stop.store(true, Ordering::SeqCst);
+        self.thread.join().expect("node thread")
     }
 
     /// Stops the node and returns its final counters.
