@@ -140,13 +140,7 @@ pub(super) mod tests {
     use crate::boxes::BevBox;
 
     pub fn car(x_m: f32, y_m: f32) -> BevBox {
-        BevBox {
-            x_m,
-            y_m,
-            length_m: 4.0,
-            width_m: 2.0,
-            yaw_rad: 0.0,
-        }
+        BevBox::new(x_m, y_m, 4.0, 2.0, 0.0)
     }
 
     pub fn det(bbox: BevBox, score: f32) -> EvalDetection {

@@ -43,13 +43,7 @@ fn empty_bev() -> BevTensor {
 
 /// A 4 m × 2 m box heading +x.
 fn car(x_m: f32, y_m: f32) -> BevBox {
-    BevBox {
-        x_m,
-        y_m,
-        length_m: 4.0,
-        width_m: 2.0,
-        yaw_rad: 0.0,
-    }
+    BevBox::new(x_m, y_m, 4.0, 2.0, 0.0)
 }
 
 fn detection(bbox: BevBox, score: f32, future: &[[f32; 2]]) -> EvalDetection {
