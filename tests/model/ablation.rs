@@ -94,7 +94,7 @@ fn recipe(model: &TrainedModel) -> TrainConfig {
 }
 
 fn frozen_settings(base: &TrainedModel, steps: usize) -> TrainParams {
-    ablation::settings(&recipe(&base).train, steps, TrainData::default())
+    ablation::settings(&recipe(base).train, steps, TrainData::default())
 }
 
 #[test]
