@@ -69,6 +69,15 @@ impl Default for BreakdownConfig {
     }
 }
 
+impl BreakdownConfig {
+    /// Whether a box centred there is judged: inside the field of view, if one is set. The
+    /// paper's metrics on the same frames should see only these boxes too.
+    pub fn judges(&self, bbox: &BevBox) -> bool {
+        self.field_of_view_deg
+            .is_none_or(|fov_deg| bbox.y_m.atan2(bbox.x_m).abs() <= 0.5 * fov_deg.to_radians())
+    }
+}
+
 /// Recall of one group of vehicles at one IoU.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RecallCell {
@@ -240,22 +249,17 @@ fn validate(config: &BreakdownConfig) -> Result<(), MetricsError> {
 
 /// The frame without what lies outside the field of view.
 fn judged(frame: &LabelledFrame, config: &BreakdownConfig) -> LabelledFrame {
-    let Some(fov_deg) = config.field_of_view_deg else {
-        return frame.clone();
-    };
-    let half_rad = 0.5 * fov_deg.to_radians();
-    let inside = |b: &BevBox| b.y_m.atan2(b.x_m).abs() <= half_rad;
     LabelledFrame {
         detections: frame
             .detections
             .iter()
-            .filter(|(b, _)| inside(b))
+            .filter(|(b, _)| config.judges(b))
             .copied()
             .collect(),
         objects: frame
             .objects
             .iter()
-            .filter(|o| inside(&o.bbox))
+            .filter(|o| config.judges(&o.bbox))
             .copied()
             .collect(),
     }

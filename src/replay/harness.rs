@@ -346,12 +346,20 @@ impl Harness<'_> {
         ) else {
             return;
         };
+        // The paper's metrics see what the labels cover: the vehicles, and of both only what
+        // lies in the labelled field of view.
+        let judged = &self.options.breakdown;
         let vehicles = truth
             .actors
             .iter()
             .zip(&truth.is_vehicle)
-            .filter(|(_, &v)| v)
+            .filter(|(a, &v)| v && judged.judges(&a.bbox))
             .map(|(a, _)| a.clone())
+            .collect();
+        let forecasts: Vec<ActorForecast> = actors
+            .iter()
+            .filter(|f| judged.judges(&f.bbox))
+            .cloned()
             .collect();
         let labelled = LabelledFrame {
             detections: actors.iter().map(|f| (f.bbox, f.score)).collect(),
@@ -366,7 +374,7 @@ impl Harness<'_> {
                 })
                 .collect(),
         };
-        let frame = frame_eval(actors, vehicles);
+        let frame = frame_eval(&forecasts, vehicles);
         self.pending_frames.remove(&stamp_ns);
         self.pending_truth.remove(&stamp_ns);
         match self
