@@ -16,6 +16,7 @@ pub mod config;
 pub mod evaluation;
 pub mod frontend;
 pub mod inference;
+pub mod kitti;
 pub mod map;
 pub mod metrics;
 pub mod model;

@@ -12,6 +12,7 @@ use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::evaluation::{evaluate_split, SplitEval};
 use interaction_transformer::frontend::Frontend;
 use interaction_transformer::inference::{default_device, TrainedModel};
+use interaction_transformer::kitti;
 use interaction_transformer::metrics::EvalRegion;
 use interaction_transformer::model::bench::{self, BenchConfig};
 use interaction_transformer::node::{run_node, NodeArgs};
@@ -291,6 +292,24 @@ enum Dataset {
         #[arg(long)]
         no_camera: bool,
     },
+    /// KITTI object frames (or frames in KITTI's layout): one sweep and its vehicle labels each.
+    Kitti {
+        /// The folder holding `velodyne/`, `label_2/` and `calib/` (KITTI's `training/`).
+        #[arg(long)]
+        root: PathBuf,
+        /// The bag directory to create (it must not exist).
+        #[arg(long)]
+        out: PathBuf,
+        /// Frame ids to write, in this order [default: every `velodyne/*.bin`].
+        #[arg(long, value_delimiter = ',')]
+        frames: Option<Vec<String>>,
+        /// Height of the point cloud's origin above the road [m] (KITTI's Velodyne: 1.73).
+        #[arg(long, default_value_t = interaction_transformer::kitti::KITTI_LIDAR_HEIGHT_M)]
+        lidar_height_m: f64,
+        /// The labels' `x y z` is the box centre, not KITTI's bottom centre.
+        #[arg(long)]
+        labels_at_box_centre: bool,
+    },
 }
 
 fn parse_region(name: &str) -> Result<EvalRegion, String> {
@@ -500,6 +519,43 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 summary.camera_images,
                 summary.vehicle_tracks,
                 summary.labelled_boxes
+            );
+        }
+        Command::Convert {
+            dataset:
+                Dataset::Kitti {
+                    root,
+                    out,
+                    frames,
+                    lidar_height_m,
+                    labels_at_box_centre,
+                },
+        } => {
+            let config = kitti::ConvertConfig {
+                frames,
+                lidar_height_m,
+                label_origin: if labels_at_box_centre {
+                    kitti::LabelOrigin::Centre
+                } else {
+                    kitti::LabelOrigin::BottomCentre
+                },
+            };
+            let bar = ProgressBar::new(0).with_style(ProgressStyle::with_template(
+                "{spinner} converting [{bar:40}] {pos}/{len} frames {elapsed} (eta {eta})",
+            )?);
+            let summary = kitti::convert_kitti(&root, &out, &config, |done, total| {
+                bar.set_length(total);
+                bar.set_position(done);
+            })?;
+            bar.finish_and_clear();
+            println!(
+                "wrote {}: {} frames, {} points, {} vehicles ({} with LiDAR points), {} other objects dropped",
+                summary.bag_dir.display(),
+                summary.frames,
+                summary.points,
+                summary.vehicles,
+                summary.observable_vehicles,
+                summary.dropped_objects
             );
         }
         Command::Train {

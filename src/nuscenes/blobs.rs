@@ -21,6 +21,8 @@ const MAX_POINT_FILE_BYTES: u64 = 64 << 20;
 const MAX_IMAGE_BYTES: u64 = 32 << 20;
 /// Bytes per point in the cloud: x, y, z, intensity, ring, 2 bytes padding.
 const CLOUD_POINT_STEP: usize = 20;
+/// Bytes per point in a cloud without rings: x, y, z, intensity.
+const CLOUD_XYZI_BYTES: usize = 16;
 
 /// Checks a point file before anything is written: present, bounded, whole points.
 pub(crate) fn check_point_file(path: &Path) -> Result<(), NuScenesError> {
@@ -49,8 +51,8 @@ pub(crate) fn read_point_cloud(path: &Path, header: Header) -> Result<PointCloud
         });
     }
     let points = bytes.len() / FILE_POINT_BYTES as usize;
-    let mut data = Vec::with_capacity(points * CLOUD_POINT_STEP);
-    let mut is_dense = true;
+    let mut xyzi = Vec::with_capacity(points);
+    let mut rings = Vec::with_capacity(points);
     for (index, point) in bytes.chunks_exact(FILE_POINT_BYTES as usize).enumerate() {
         let float = |i: usize| f32::from_le_bytes(point[4 * i..4 * i + 4].try_into().unwrap());
         let ring = float(4);
@@ -61,10 +63,29 @@ pub(crate) fn read_point_cloud(path: &Path, header: Header) -> Result<PointCloud
                 value: ring,
             });
         }
-        is_dense &= (0..4).all(|i| float(i).is_finite());
-        data.extend_from_slice(&point[..16]);
-        data.extend_from_slice(&(ring.round() as u16).to_le_bytes());
-        data.extend_from_slice(&[0, 0]);
+        xyzi.push([float(0), float(1), float(2), float(3)]);
+        rings.push(ring.round() as u16);
+    }
+    Ok(point_cloud(header, &xyzi, Some(&rings)))
+}
+
+/// A cloud of x, y, z [m] and intensity (float32), with the laser's ring (uint16, then 2 bytes
+/// of padding: the simulator's offsets) where the source has one; the KITTI converter shares it.
+pub(crate) fn point_cloud(header: Header, xyzi: &[[f32; 4]], rings: Option<&[u16]>) -> PointCloud2 {
+    let point_step = if rings.is_some() {
+        CLOUD_POINT_STEP
+    } else {
+        CLOUD_XYZI_BYTES
+    };
+    let mut data = Vec::with_capacity(xyzi.len() * point_step);
+    for (index, point) in xyzi.iter().enumerate() {
+        for v in point {
+            data.extend_from_slice(&v.to_le_bytes());
+        }
+        if let Some(rings) = rings {
+            data.extend_from_slice(&rings[index].to_le_bytes());
+            data.extend_from_slice(&[0, 0]);
+        }
     }
     let field = |name: &str, offset: u32, datatype: u8| PointField {
         name: name.into(),
@@ -72,23 +93,26 @@ pub(crate) fn read_point_cloud(path: &Path, header: Header) -> Result<PointCloud
         datatype,
         count: 1,
     };
-    Ok(PointCloud2 {
+    let mut fields = vec![
+        field("x", 0, PointField::FLOAT32),
+        field("y", 4, PointField::FLOAT32),
+        field("z", 8, PointField::FLOAT32),
+        field("intensity", 12, PointField::FLOAT32),
+    ];
+    if rings.is_some() {
+        fields.push(field("ring", 16, PointField::UINT16));
+    }
+    PointCloud2 {
         header,
         height: 1,
-        width: points as u32,
-        fields: vec![
-            field("x", 0, PointField::FLOAT32),
-            field("y", 4, PointField::FLOAT32),
-            field("z", 8, PointField::FLOAT32),
-            field("intensity", 12, PointField::FLOAT32),
-            field("ring", 16, PointField::UINT16),
-        ],
+        width: xyzi.len() as u32,
+        fields,
         is_bigendian: false,
-        point_step: CLOUD_POINT_STEP as u32,
+        point_step: point_step as u32,
         row_step: data.len() as u32,
         data,
-        is_dense,
-    })
+        is_dense: xyzi.iter().all(|p| p.iter().all(|v| v.is_finite())),
+    }
 }
 
 /// The JPEG in `path`, unchanged, with `header`.

@@ -40,6 +40,7 @@ mod pose;
 mod schema;
 mod track;
 
+pub(crate) use blobs::point_cloud;
 pub use convert::{convert_scene, ConvertConfig, ConvertSummary};
 pub use database::NuScenes;
 pub use error::NuScenesError;
