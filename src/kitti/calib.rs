@@ -129,7 +129,9 @@ Tr_velo_to_cam: 7.533745e-03 -9.999714e-01 -6.166020e-04 -4.069766e-03 1.480249e
         let calib = Calibration::parse(Path::new("calib.txt"), KITTI).unwrap();
         let p = Point3::new(12.0, -3.5, 0.75);
         let back = calib.lidar_from_rect(&calib.rect_from_lidar(&p));
-        assert!((back - p).norm() < 1e-9);
+        // `Tr_velo_to_cam` is inverted by its transpose, as the devkit does: its printed
+        // rotation is orthonormal to ~1e-6, so the round trip is exact to ~10 µm at 12 m.
+        assert!((back - p).norm() < 1e-4);
         // LiDAR x forward is about camera z; LiDAR z up is about camera −y.
         let forward = calib.rect_from_lidar(&Point3::new(10.0, 0.0, 0.0))
             - calib.rect_from_lidar(&Point3::origin());
