@@ -28,6 +28,7 @@ pub mod evaluation;
 pub mod files;
 pub mod frontend;
 pub mod inference;
+pub mod kitti;
 pub mod map;
 pub mod metrics;
 pub mod model;

@@ -9,6 +9,7 @@ mod bag_corrupt;
 mod bag_interop;
 mod cdr_interop;
 mod frontend;
+mod kitti_convert;
 mod map_raster;
 mod msg_definitions;
 mod nuscenes_convert;
