@@ -14,8 +14,7 @@ use super::{KittiError, BASE_FRAME, LIDAR_FRAME, MAP_FRAME};
 use crate::bag::BagWriter;
 use crate::files;
 use crate::pointcloud::encode::{encode_point_cloud, CloudFields, PointRecord};
-use crate::ros::msgs::builtin_interfaces::Time;
-use crate::ros::msgs::geometry_msgs::{Transform, TransformStamped};
+use crate::ros::msgs::geometry_msgs::TransformStamped;
 use crate::ros::msgs::std_msgs::Header;
 use crate::ros::msgs::tf2_msgs::TFMessage;
 use crate::sim::topics::{GROUND_TRUTH, LIDAR, TF, TF_STATIC};
@@ -169,7 +168,7 @@ fn frames(root: &Path, ids: Option<&[String]>) -> Result<Vec<Frame>, KittiError>
 
 /// The stems of `velodyne/*.bin`, sorted.
 fn all_ids(velodyne: &Path) -> Result<Vec<String>, KittiError> {
-    let read_error = |source| KittiError::Read {
+    let read_error = |source| KittiError::List {
         path: velodyne.to_owned(),
         source,
     };
@@ -203,7 +202,7 @@ fn write(
         TF_STATIC,
         FIRST_STAMP_NS,
         &TFMessage {
-            transforms: vec![transform(
+            transforms: vec![TransformStamped::at(
                 FIRST_STAMP_NS,
                 BASE_FRAME,
                 LIDAR_FRAME,
@@ -226,7 +225,7 @@ fn write(
         let labels = read_labels(&frame.label, config.label_origin)?;
         let points = read_points(&frame.points)?;
         // A static ego at the origin: `map` is `base_link`, stamped per frame so TF covers it.
-        let tf = transform(stamp_ns, MAP_FRAME, BASE_FRAME, &Isometry3::identity());
+        let tf = TransformStamped::at(stamp_ns, MAP_FRAME, BASE_FRAME, &Isometry3::identity());
         writer.write(
             TF,
             stamp_ns,
@@ -238,7 +237,7 @@ fn write(
             LIDAR,
             stamp_ns,
             &encode_point_cloud(
-                header(stamp_ns, LIDAR_FRAME),
+                Header::at(stamp_ns, LIDAR_FRAME),
                 points.iter().map(|&[x, y, z, intensity]| PointRecord {
                     xyz_m: [x, y, z],
                     intensity,
@@ -271,24 +270,4 @@ fn write(
         progress(summary.frames, frames.len() as u64);
     }
     Ok(summary)
-}
-
-fn header(stamp_ns: i64, frame_id: &str) -> Header {
-    Header {
-        stamp: Time::from_nanos(stamp_ns),
-        frame_id: frame_id.into(),
-    }
-}
-
-fn transform(
-    stamp_ns: i64,
-    parent: &str,
-    child: &str,
-    parent_from_child: &Isometry3<f64>,
-) -> TransformStamped {
-    TransformStamped {
-        header: header(stamp_ns, parent),
-        child_frame_id: child.into(),
-        transform: Transform::from(parent_from_child),
-    }
 }

@@ -10,19 +10,13 @@ use crate::files::FileError;
 /// Errors of the reader and the converter; each names the file (and line) at fault.
 #[derive(Debug, Error)]
 pub enum KittiError {
-    #[error("cannot read {path}: {source}")]
-    Read {
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("cannot list {path}: {source}")]
+    List {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{path} is {size} bytes, more than the {limit} allowed")]
-    TooLarge {
-        path: PathBuf,
-        size: u64,
-        limit: u64,
-    },
-    #[error("{path} is not UTF-8 text")]
-    NotText { path: PathBuf },
     #[error(
         "point file {path} is {len} bytes, not a whole number of 16-byte points \
          (x, y, z, reflectance as float32)"
@@ -56,16 +50,4 @@ pub enum KittiError {
     InvalidConfig(String),
     #[error("writing the bag: {0}")]
     Bag(#[from] BagError),
-}
-
-impl From<FileError> for KittiError {
-    fn from(e: FileError) -> Self {
-        match e {
-            FileError::Io { path, source } => Self::Read { path, source },
-            FileError::TooLarge {
-                path, size, limit, ..
-            } => Self::TooLarge { path, size, limit },
-            FileError::NotText { path, .. } => Self::NotText { path },
-        }
-    }
 }

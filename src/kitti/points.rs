@@ -45,6 +45,7 @@ pub(crate) fn read_points(path: &Path) -> Result<Vec<[f32; 4]>, KittiError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::files::FileError;
 
     #[test]
     fn points_read_as_written_and_bad_files_are_typed_errors() {
@@ -76,11 +77,11 @@ mod tests {
             .unwrap();
         assert!(matches!(
             read_points(&path),
-            Err(KittiError::TooLarge { .. })
+            Err(KittiError::File(FileError::TooLarge { .. }))
         ));
         assert!(matches!(
             check_point_file(&dir.path().join("missing.bin")),
-            Err(KittiError::Read { .. })
+            Err(KittiError::File(FileError::Io { .. }))
         ));
     }
 }

@@ -15,8 +15,7 @@ use super::schema::{CalibratedSensor, SampleData, Scene};
 use super::track::{vehicle_tracks, Track};
 use super::{NuScenesError, MAP_FRAME};
 use crate::bag::BagWriter;
-use crate::ros::msgs::builtin_interfaces::Time;
-use crate::ros::msgs::geometry_msgs::{Transform, TransformStamped};
+use crate::ros::msgs::geometry_msgs::TransformStamped;
 use crate::ros::msgs::sensor_msgs::{CameraInfo, RegionOfInterest};
 use crate::ros::msgs::std_msgs::Header;
 use crate::ros::msgs::tf2_msgs::TFMessage;
@@ -227,14 +226,14 @@ impl<'a> Plan<'a> {
         let Some(&(start_ns, _)) = events.first() else {
             return Ok(summary);
         };
-        let mut statics = vec![transform(
+        let mut statics = vec![TransformStamped::at(
             start_ns,
             BASE_FRAME,
             LIDAR_FRAME,
             &self.base_from_lidar,
         )];
         if let Some(camera) = &self.camera {
-            statics.push(transform(
+            statics.push(TransformStamped::at(
                 start_ns,
                 BASE_FRAME,
                 CAMERA_FRAME,
@@ -253,7 +252,7 @@ impl<'a> Plan<'a> {
             match event {
                 Event::Tf => {
                     let map_from_base = &self.ego[&stamp_ns];
-                    let tf = transform(stamp_ns, MAP_FRAME, BASE_FRAME, map_from_base);
+                    let tf = TransformStamped::at(stamp_ns, MAP_FRAME, BASE_FRAME, map_from_base);
                     writer.write(
                         TF_TOPIC,
                         stamp_ns,
@@ -266,17 +265,17 @@ impl<'a> Plan<'a> {
                     let camera = self.camera.as_ref().expect("images come from the camera");
                     let reading = &camera.readings[i];
                     let info = CameraInfo {
-                        header: header(stamp_ns, CAMERA_FRAME),
+                        header: Header::at(stamp_ns, CAMERA_FRAME),
                         ..camera.info.clone()
                     };
                     writer.write(CAMERA_INFO_TOPIC, stamp_ns, &info)?;
-                    let image = read_jpeg(&reading.path, header(stamp_ns, CAMERA_FRAME))?;
+                    let image = read_jpeg(&reading.path, Header::at(stamp_ns, CAMERA_FRAME))?;
                     writer.write(CAMERA_IMAGE_TOPIC, stamp_ns, &image)?;
                     summary.camera_images += 1;
                 }
                 Event::Sweep(i) => {
                     let reading = &self.lidar[i];
-                    let cloud = read_point_cloud(&reading.path, header(stamp_ns, LIDAR_FRAME))?;
+                    let cloud = read_point_cloud(&reading.path, Header::at(stamp_ns, LIDAR_FRAME))?;
                     writer.write(LIDAR_TOPIC, stamp_ns, &cloud)?;
                     let truth = ground_truth(&self.tracks, stamp_ns, labels);
                     summary.labelled_boxes += truth.actors.len() as u64;
@@ -385,24 +384,4 @@ fn camera<'a>(
         base_from_camera,
         info,
     })
-}
-
-fn header(stamp_ns: i64, frame_id: &str) -> Header {
-    Header {
-        stamp: Time::from_nanos(stamp_ns),
-        frame_id: frame_id.into(),
-    }
-}
-
-fn transform(
-    stamp_ns: i64,
-    parent: &str,
-    child: &str,
-    parent_from_child: &Isometry3<f64>,
-) -> TransformStamped {
-    TransformStamped {
-        header: header(stamp_ns, parent),
-        child_frame_id: child.into(),
-        transform: Transform::from(parent_from_child),
-    }
 }

@@ -325,7 +325,7 @@ fn broken_folders_fail_before_a_bag_is_left() {
     std::fs::remove_file(root.join("calib/000007.txt")).unwrap();
     assert!(matches!(
         convert_kitti(&root, &out, &ConvertConfig::default(), |_, _| {}),
-        Err(KittiError::Read { .. })
+        Err(KittiError::File(_))
     ));
     assert!(!out.exists());
 }

@@ -192,6 +192,22 @@ impl Transform {
     }
 }
 
+impl TransformStamped {
+    /// `parent_from_child` stamped `stamp_ns`: the transform TF stores for `child` in `parent`.
+    pub fn at(
+        stamp_ns: i64,
+        parent: &str,
+        child: &str,
+        parent_from_child: &Isometry3<f64>,
+    ) -> Self {
+        Self {
+            header: Header::at(stamp_ns, parent),
+            child_frame_id: child.into(),
+            transform: Transform::from(parent_from_child),
+        }
+    }
+}
+
 impl From<&Isometry3<f64>> for Transform {
     fn from(iso: &Isometry3<f64>) -> Self {
         let t = iso.translation.vector;

@@ -11,6 +11,16 @@ pub struct Header {
     pub stamp: Time,
     pub frame_id: String,
 }
+
+impl Header {
+    /// A header stamped `stamp_ns` [ns since the epoch] in `frame_id`.
+    pub fn at(stamp_ns: i64, frame_id: &str) -> Self {
+        Self {
+            stamp: super::builtin_interfaces::Time::from_nanos(stamp_ns),
+            frame_id: frame_id.into(),
+        }
+    }
+}
 ros_message!(Header, "std_msgs/msg/Header");
 
 /// `std_msgs/msg/MultiArrayDimension`.
