@@ -177,6 +177,26 @@ impl BagWriter {
         self.write_raw(topic, T::TYPE_NAME, log_time_ns, &data)
     }
 
+    /// Creates a bag in `dir`, has `fill` write it and finishes it; when `fill` fails, the
+    /// half-written bag is removed, so a failed conversion leaves nothing behind. Returns what
+    /// `fill` returned and the finished bag's directory.
+    pub fn write_whole<T, E: From<BagError>>(
+        dir: &Path,
+        fill: impl FnOnce(&mut BagWriter) -> Result<T, E>,
+    ) -> Result<(T, PathBuf), E> {
+        let mut writer = Self::create(dir)?;
+        match fill(&mut writer) {
+            Ok(value) => Ok((value, writer.finish()?)),
+            Err(e) => {
+                drop(writer);
+                if let Err(remove) = std::fs::remove_dir_all(dir) {
+                    tracing::warn!(bag = %dir.display(), "could not remove partial bag: {remove}");
+                }
+                Err(e)
+            }
+        }
+    }
+
     /// Records `topic` as latched (transient local, depth 1), like `/tf_static` and maps, so
     /// that players republish it to late joiners. Call before its first message.
     pub fn set_latched(&mut self, topic: &str) {

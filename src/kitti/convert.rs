@@ -101,21 +101,12 @@ pub fn convert_kitti(
 ) -> Result<ConvertSummary, KittiError> {
     config.validate()?;
     let frames = frames(root, config.frames.as_deref())?;
-    let mut writer = BagWriter::create(out)?;
-    writer.set_latched(TF_STATIC);
-    match write(&mut writer, &frames, config, progress) {
-        Ok(mut summary) => {
-            summary.bag_dir = writer.finish()?;
-            Ok(summary)
-        }
-        Err(e) => {
-            drop(writer);
-            if let Err(remove) = std::fs::remove_dir_all(out) {
-                tracing::warn!(bag = %out.display(), "could not remove partial bag: {remove}");
-            }
-            Err(e)
-        }
-    }
+    let (mut summary, bag_dir) = BagWriter::write_whole(out, |writer| {
+        writer.set_latched(TF_STATIC);
+        write(writer, &frames, config, progress)
+    })?;
+    summary.bag_dir = bag_dir;
+    Ok(summary)
 }
 
 /// The frames to convert, each with its three files present and bounded.

@@ -97,21 +97,12 @@ impl NuScenes {
     ) -> Result<ConvertSummary, NuScenesError> {
         config.labels.validate()?;
         let plan = Plan::new(self, scene_name, config)?;
-        let mut writer = BagWriter::create(out)?;
-        writer.set_latched(TF_STATIC_TOPIC);
-        match plan.write(&mut writer, &config.labels, progress) {
-            Ok(mut summary) => {
-                summary.bag_dir = writer.finish()?;
-                Ok(summary)
-            }
-            Err(e) => {
-                drop(writer);
-                if let Err(remove) = std::fs::remove_dir_all(out) {
-                    tracing::warn!(bag = %out.display(), "could not remove partial bag: {remove}");
-                }
-                Err(e)
-            }
-        }
+        let (mut summary, bag_dir) = BagWriter::write_whole(out, |writer| {
+            writer.set_latched(TF_STATIC_TOPIC);
+            plan.write(writer, &config.labels, progress)
+        })?;
+        summary.bag_dir = bag_dir;
+        Ok(summary)
     }
 }
 

@@ -333,19 +333,7 @@ fn an_interrupted_variant_resumes_at_its_checkpoint_and_a_finished_one_is_skippe
         },
     );
     assert_eq!(rest.steps.first().map(|s| s.step), Some(2));
-    let resumed: Vec<f32> = part
-        .steps
-        .iter()
-        .chain(&rest.steps)
-        .map(|s| s.total)
-        .collect();
-    let whole: Vec<f32> = straight.steps.iter().map(|s| s.total).collect();
-    for (a, b) in resumed.iter().zip(&whole) {
-        assert!(
-            (a - b).abs() <= 1e-4 * b.abs().max(1.0),
-            "{resumed:?} vs {whole:?}"
-        );
-    }
+    let whole = support::assert_resumed_losses(&part, &rest, &straight);
     assert!((whole[3] - whole[0]).abs() > 1e-4, "{whole:?}");
 
     // `ablation::run` resumes a partial folder and skips a finished one.

@@ -291,19 +291,7 @@ fn a_resumed_run_continues_at_the_same_step_with_the_same_loss() {
     let part = train::run(&config, &flex, dir.path(), first_half).unwrap();
     let rest = train::run(&config, &flex, dir.path(), resume).unwrap();
     assert_eq!(rest.steps.first().map(|s| s.step), Some(3));
-    let resumed: Vec<f32> = part
-        .steps
-        .iter()
-        .chain(&rest.steps)
-        .map(|s| s.total)
-        .collect();
-    let straight: Vec<f32> = whole.steps.iter().map(|s| s.total).collect();
-    for (a, b) in resumed.iter().zip(&straight) {
-        assert!(
-            (a - b).abs() <= 1e-4 * b.abs().max(1.0),
-            "{resumed:?} vs {straight:?}"
-        );
-    }
+    let straight = support::assert_resumed_losses(&part, &rest, &whole);
     // Step 3 differs from step 0: the checkpoint carried the trained weights, not fresh ones.
     assert!((straight[3] - straight[0]).abs() > 1e-3, "{straight:?}");
 

@@ -88,6 +88,29 @@ pub fn run_python(script: &str, args: &[&std::ffi::OsStr]) -> String {
     String::from_utf8(output.stdout).expect("python printed UTF-8")
 }
 
+/// The losses of a run stopped after `part` and resumed for `rest`, checked against `whole`,
+/// the same run without a stop; returns `whole`'s losses.
+pub fn assert_resumed_losses(
+    part: &interaction_transformer::train::TrainSummary,
+    rest: &interaction_transformer::train::TrainSummary,
+    whole: &interaction_transformer::train::TrainSummary,
+) -> Vec<f32> {
+    let resumed: Vec<f32> = part
+        .steps
+        .iter()
+        .chain(&rest.steps)
+        .map(|s| s.total)
+        .collect();
+    let straight: Vec<f32> = whole.steps.iter().map(|s| s.total).collect();
+    for (a, b) in resumed.iter().zip(&straight) {
+        assert!(
+            (a - b).abs() <= 1e-4 * b.abs().max(1.0),
+            "{resumed:?} vs {straight:?}"
+        );
+    }
+    straight
+}
+
 fn run(command: &mut Command) {
     let status = command.status().expect("start setup command");
     assert!(status.success(), "setup command failed: {command:?}");
