@@ -30,19 +30,7 @@ use support::tiny::{tiny_model, tiny_perception};
 
 /// Base settings: 4 steps, ground-truth boxes for the first 2, two one-frame scenes.
 fn tiny_train() -> TrainParams {
-    TrainParams {
-        steps: 4,
-        batch_size: 2,
-        learning_rate: 3e-3,
-        warmup_steps: 2,
-        train_scenes: 2,
-        val_scenes: 1,
-        frames_per_scene: 1,
-        scene_warmup_s: 2.0,
-        ground_truth_actor_steps: 2,
-        checkpoint_every: 2,
-        ..TrainParams::default()
-    }
+    support::tiny::tiny_train(4, 2, 2)
 }
 
 /// A base model trained end to end for a few steps into `dir`, loaded back.

@@ -249,19 +249,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
 
 fn tiny_train_config(steps: usize) -> TrainConfig {
     let perception = tiny_perception();
-    let train = TrainParams {
-        steps,
-        batch_size: 2,
-        learning_rate: 3e-3,
-        warmup_steps: 2,
-        train_scenes: 2,
-        val_scenes: 1,
-        frames_per_scene: 1,
-        scene_warmup_s: 2.0,
-        ground_truth_actor_steps: 3,
-        checkpoint_every: 3,
-        ..TrainParams::default()
-    };
+    let train = support::tiny::tiny_train(steps, 3, 3);
     TrainConfig::new(tiny_model(perception.bev.clone()), perception, train)
 }
 

@@ -9,6 +9,7 @@ use interaction_transformer::model::prediction::{
     InteractionConfig, InteractionTransformerConfig, PredictorConfig, SecondStageConfig,
 };
 use interaction_transformer::model::DetectorConfig;
+use interaction_transformer::train::TrainParams;
 
 /// A 32 × 32-cell BEV: 1.6 m cells over ±25.6 m, two 2 m Z bins, 2 sweeps.
 pub fn tiny_perception() -> PerceptionConfig {
@@ -50,4 +51,23 @@ pub fn tiny_model(bev: VoxelizerConfig) -> ModelConfig {
         )))
         .with_d_hidden(16);
     ModelConfig::new(bev, detector, predictor)
+}
+
+/// `steps` steps of two frames on two one-frame training scenes (one validation scene), the
+/// prediction stage on ground-truth boxes for the first `ground_truth_steps`, a checkpoint
+/// every `checkpoint_every`.
+pub fn tiny_train(steps: usize, ground_truth_steps: usize, checkpoint_every: usize) -> TrainParams {
+    TrainParams {
+        steps,
+        batch_size: 2,
+        learning_rate: 3e-3,
+        warmup_steps: 2,
+        train_scenes: 2,
+        val_scenes: 1,
+        frames_per_scene: 1,
+        scene_warmup_s: 2.0,
+        ground_truth_actor_steps: ground_truth_steps,
+        checkpoint_every,
+        ..TrainParams::default()
+    }
 }
