@@ -559,12 +559,14 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             })?;
             bar.finish_and_clear();
             println!(
-                "wrote {}: {} frames, {} points, {} vehicles ({} with LiDAR points), {} other objects dropped",
+                "wrote {}: {} frames, {} points, {} vehicles ({} with LiDAR points), {} \
+                 pedestrians and cyclists, {} other objects dropped",
                 summary.bag_dir.display(),
                 summary.frames,
                 summary.points,
                 summary.vehicles,
                 summary.observable_vehicles,
+                summary.people,
                 summary.dropped_objects
             );
         }

@@ -79,7 +79,9 @@ pub struct ConvertSummary {
     pub vehicles: u64,
     /// Of those, boxes with at least one LiDAR point inside (what evaluation scores).
     pub observable_vehicles: u64,
-    /// Labelled objects that are not vehicles (dropped).
+    /// Pedestrians and cyclists (kept, with their classes).
+    pub people: u64,
+    /// Labelled objects of other kinds (animals, obstacles: dropped).
     pub dropped_objects: u64,
 }
 
@@ -207,6 +209,7 @@ fn write(
         points: 0,
         vehicles: 0,
         observable_vehicles: 0,
+        people: 0,
         dropped_objects: 0,
     };
     let mut next_track_id = 1u32;
@@ -251,12 +254,18 @@ fn write(
         next_track_id += truth.actors.len() as u32;
         summary.frames += 1;
         summary.points += points.len() as u64;
-        summary.vehicles += truth.actors.len() as u64;
-        summary.observable_vehicles += truth
+        let vehicles = truth
             .actors
             .iter()
-            .filter(|a| a.num_lidar_points > 0)
-            .count() as u64;
+            .filter(|a| a.classification.is_vehicle());
+        summary.vehicles += vehicles.clone().count() as u64;
+        summary.observable_vehicles += vehicles.filter(|a| a.num_lidar_points > 0).count() as u64;
+        summary.people += (truth.actors.len()
+            - truth
+                .actors
+                .iter()
+                .filter(|a| a.classification.is_vehicle())
+                .count()) as u64;
         summary.dropped_objects += labels.dropped as u64;
         progress(summary.frames, frames.len() as u64);
     }

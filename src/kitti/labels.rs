@@ -4,14 +4,15 @@
 //! z forward) is the box's bottom centre; `rotation_y` [rad] turns about the camera's y axis,
 //! 0 facing the camera's x axis.
 //!
-//! Classes become [`ActorClass`] vehicles (the paper detects vehicles, and the message has no
-//! other classes): Car → CAR, Van → VAN, Truck → TRUCK, Tram → BUS (a rail vehicle of a bus's
-//! size), Misc (trailers, carts, …) → UNKNOWN. Pedestrian, Person_sitting and Cyclist are not
-//! vehicles and are dropped, as the nuScenes converter drops them; DontCare lines have no box.
-//! The Argoverse frames in KITTI layout keep Argoverse's upper-case names except for vehicles,
-//! written `Car`; the rest of Argoverse's vocabulary is mapped as nuScenes' is: LARGE_VEHICLE
-//! and TRAILER → TRUCK, BUS and SCHOOL_BUS → BUS, EMERGENCY_VEHICLE → CAR, people, two-wheelers,
-//! animals, strollers, OTHER_MOVER and ON_ROAD_OBSTACLE dropped.
+//! Classes become [`ActorClass`] values. Vehicles (what the detector finds): Car → CAR, Van →
+//! VAN, Truck → TRUCK, Tram → BUS (a rail vehicle of a bus's size), Misc (trailers, carts, …)
+//! → UNKNOWN. People and riders are kept as PEDESTRIAN (Pedestrian, Person_sitting) and
+//! CYCLIST (Cyclist), so that a detection on one is known to be on a labelled object, not a
+//! false positive; DontCare lines have no box. The Argoverse frames in KITTI layout keep
+//! Argoverse's upper-case names except for vehicles, written `Car`: LARGE_VEHICLE and TRAILER →
+//! TRUCK, BUS and SCHOOL_BUS → BUS, EMERGENCY_VEHICLE → CAR, PEDESTRIAN, STROLLER and WHEELCHAIR
+//! → PEDESTRIAN, BICYCLIST, BICYCLE, MOTORCYCLIST, MOTORCYCLE and MOPED → CYCLIST; animals,
+//! OTHER_MOVER and ON_ROAD_OBSTACLE are dropped.
 //!
 //! [`ActorClass`]: crate::ros::msgs::interaction_transformer_msgs::ActorClass
 
@@ -65,9 +66,13 @@ fn kind(name: &str) -> Option<Kind> {
         "Truck" | "LARGE_VEHICLE" | "TRAILER" => vehicle(ActorClass::TRUCK),
         "Tram" | "BUS" | "SCHOOL_BUS" => vehicle(ActorClass::BUS),
         "Misc" => vehicle(ActorClass::UNKNOWN),
-        "Pedestrian" | "Person_sitting" | "Cyclist" | "PEDESTRIAN" | "BICYCLIST" | "BICYCLE"
-        | "MOTORCYCLIST" | "MOTORCYCLE" | "MOPED" | "STROLLER" | "WHEELCHAIR" | "ANIMAL"
-        | "OTHER_MOVER" | "ON_ROAD_OBSTACLE" => Kind::NotVehicle,
+        "Pedestrian" | "Person_sitting" | "PEDESTRIAN" | "STROLLER" | "WHEELCHAIR" => {
+            vehicle(ActorClass::PEDESTRIAN)
+        }
+        "Cyclist" | "BICYCLIST" | "BICYCLE" | "MOTORCYCLIST" | "MOTORCYCLE" | "MOPED" => {
+            vehicle(ActorClass::CYCLIST)
+        }
+        "ANIMAL" | "OTHER_MOVER" | "ON_ROAD_OBSTACLE" => Kind::NotVehicle,
         "DontCare" => Kind::DontCare,
         _ => return None,
     })
@@ -176,11 +181,12 @@ DontCare -1 -1 -10 503.89 169.71 590.61 190.13 -1 -1 -1 -1000 -1000 -1000 -10
 ";
 
     #[test]
-    fn vehicles_are_kept_and_the_rest_dropped() {
+    fn vehicles_and_cyclists_are_kept_and_dont_care_skipped() {
         let path = Path::new("label.txt");
         let labels = parse_labels(path, KITTI, LabelOrigin::BottomCentre).unwrap();
-        assert_eq!(labels.dropped, 1);
-        assert_eq!(labels.vehicles.len(), 2);
+        assert_eq!(labels.dropped, 0);
+        assert_eq!(labels.vehicles.len(), 3);
+        assert_eq!(labels.vehicles[2].class, ActorClass::CYCLIST);
         let truck = &labels.vehicles[0];
         assert_eq!(truck.class, ActorClass::TRUCK);
         assert_eq!(

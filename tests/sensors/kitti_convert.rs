@@ -203,9 +203,10 @@ fn boxes_land_in_base_link_through_the_calibration() {
             summary.points,
             summary.vehicles,
             summary.observable_vehicles,
+            summary.people,
             summary.dropped_objects
         ),
-        (2, 9, 4, 1, 1)
+        (2, 9, 4, 1, 1, 0)
     );
 
     let bag = BagReader::open(&summary.bag_dir).unwrap();
@@ -254,9 +255,14 @@ fn boxes_land_in_base_link_through_the_calibration() {
     assert_eq!(frame0.header.stamp.as_nanos(), stamps[0]);
     assert_eq!(
         frame0.actors.len(),
-        2,
-        "the pedestrian and DontCare are dropped"
+        3,
+        "the pedestrian is kept, DontCare skipped"
     );
+    assert_eq!(
+        frame0.actors[2].classification.value,
+        ActorClass::PEDESTRIAN
+    );
+    assert!(!frame0.actors[2].classification.is_vehicle());
     assert_box(&frame0.actors[0], ActorClass::CAR, CAR, 5);
     assert_box(&frame0.actors[1], ActorClass::VAN, VAN, 0);
     let frame1 = &truth[1].1;
@@ -266,7 +272,7 @@ fn boxes_land_in_base_link_through_the_calibration() {
         .iter()
         .flat_map(|f| f.actors.iter().map(|a| a.track_id))
         .collect();
-    assert_eq!(ids, vec![1, 2, 3, 4], "every box is an actor of its own");
+    assert_eq!(ids, vec![1, 2, 3, 4, 5], "every box is an actor of its own");
 
     // A hand check of the worked numbers: the car, 10 m ahead and 2 m right in the camera's
     // view, is about 10 m ahead and 2 m right of the LiDAR; ry = 0 faces right.
