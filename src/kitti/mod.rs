@@ -15,8 +15,9 @@
 //! - `/tf`: `map → base_link`, the identity (a static ego), once per frame at its stamp.
 //! - `/lidar/points` (`sensor_msgs/PointCloud2`, frame `lidar`): the frame's sweep, x, y, z and
 //!   intensity (the file's reflectance, unscaled) as float32, no ring, no per-point time.
-//! - `/ground_truth/actors` (`GroundTruthActors`, frame `map`): the frame's vehicles, pedestrians and cyclists (see
-//!   `labels.rs` for the classes), boxes in `base_link` (see `actors.rs`).
+//! - `/ground_truth/actors` (`GroundTruthActors`, frame `map`): the frame's vehicles,
+//!   pedestrians and cyclists (see `labels.rs` for the classes), boxes in `base_link` (see
+//!   `actors.rs`).
 //!
 //! **One sweep per frame.** KITTI's object frames are independent snapshots; they are stamped
 //! 0.1 s apart only to order them. Each has a single sweep and no history, while the model
