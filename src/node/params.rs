@@ -132,7 +132,21 @@ impl NodeSettings {
                 apply_overrides(&mut params, &args.param_overrides)?;
                 Some(PerceptionConfig::from_params(&params)?)
             }
-            None => None,
+            None => {
+                // Without a file they would apply to nothing: the BEV input is the weights'.
+                let perception_override = args
+                    .param_overrides
+                    .iter()
+                    .find(|o| o.starts_with("bev.") || o.starts_with("sweeps."));
+                if let Some(o) = perception_override {
+                    return Err(ConfigError::Invalid(format!(
+                        "`-p {o}`: the BEV input comes with the weights; to change it, name a \
+                         parameter file with `-p node.perception_params:=FILE` (it must match \
+                         the weights)"
+                    )));
+                }
+                None
+            }
         };
         Ok(Self { node, perception })
     }
@@ -219,6 +233,15 @@ mod tests {
         assert!(err.contains("h264"), "{err}");
         let err = load(&["-p", "bev.z_bin_m:=-1"]).unwrap_err().to_string();
         assert!(err.contains("bev.z_bin_m"), "{err}");
+    }
+
+    #[test]
+    fn perception_overrides_without_a_perception_file_are_refused() {
+        let args = NodeArgs::parse(["--ros-args", "-p", "bev.max_sweeps:=3"]).unwrap();
+        let err = NodeSettings::load(&args).unwrap_err().to_string();
+        assert!(err.contains("comes with the weights"), "{err}");
+        let args = NodeArgs::parse(["--ros-args", "-p", "node.warn_period_s:=2"]).unwrap();
+        assert_eq!(NodeSettings::load(&args).unwrap().perception, None);
     }
 
     #[test]
