@@ -246,8 +246,7 @@ impl Frontend {
         }
     }
 
-    /// Decodes a CDR message, counting it as malformed if it is not one.
-    pub fn decode<T: RosMessage>(&mut self, data: &[u8]) -> Result<T, FrontendError> {
+    fn decode<T: RosMessage>(&mut self, data: &[u8]) -> Result<T, FrontendError> {
         cdr::decode(data).map_err(|e| {
             self.counters.malformed_messages += 1;
             e.into()

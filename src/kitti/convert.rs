@@ -254,18 +254,14 @@ fn write(
         next_track_id += truth.actors.len() as u32;
         summary.frames += 1;
         summary.points += points.len() as u64;
-        let vehicles = truth
+        let (vehicles, people): (Vec<_>, Vec<_>) = truth
             .actors
             .iter()
-            .filter(|a| a.classification.is_vehicle());
-        summary.vehicles += vehicles.clone().count() as u64;
-        summary.observable_vehicles += vehicles.filter(|a| a.num_lidar_points > 0).count() as u64;
-        summary.people += (truth.actors.len()
-            - truth
-                .actors
-                .iter()
-                .filter(|a| a.classification.is_vehicle())
-                .count()) as u64;
+            .partition(|a| a.classification.is_vehicle());
+        summary.vehicles += vehicles.len() as u64;
+        summary.observable_vehicles +=
+            vehicles.iter().filter(|a| a.num_lidar_points > 0).count() as u64;
+        summary.people += people.len() as u64;
         summary.dropped_objects += labels.dropped as u64;
         progress(summary.frames, frames.len() as u64);
     }

@@ -59,9 +59,12 @@ impl CameraStore {
         }
     }
 
-    /// The cameras' names, in index order.
-    pub fn names(&self) -> Vec<String> {
-        self.cameras.iter().map(|c| c.name.clone()).collect()
+    /// Forgets every image and calibration (a new drive), keeping the cameras.
+    pub fn clear(&mut self) {
+        for camera in &mut self.cameras {
+            camera.image = None;
+            camera.intrinsics = None;
+        }
     }
 
     /// Decodes and keeps a message of camera `index`; a bad one leaves the previous state.

@@ -18,7 +18,6 @@ use crate::model::ActorForecast;
 use crate::ros::msgs::grid_map_msgs::GridMap;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::tf2_msgs::TFMessage;
-use crate::ros::msgs::RosMessage;
 
 pub use cameras::{CameraError, CameraMessage, CameraStore};
 pub use markers::actor_markers;
@@ -71,9 +70,38 @@ pub struct SweepOutputs<'a> {
 /// The state of one drive: front end, cameras and model.
 pub struct Pipeline {
     frontend: Frontend,
+    /// Cameras, model and output frame: what answers a built frame.
+    answer: Answer,
+}
+
+/// What turns a BEV frame into the model's answer; apart from the front end, so it can run
+/// while the frame still borrows it.
+struct Answer {
     cameras: CameraStore,
     predictor: Option<Box<dyn ActorPredictor>>,
     camera_tolerance_ns: i64,
+    /// `sweeps.base_frame`: the outputs' frame.
+    base_frame: String,
+}
+
+impl Answer {
+    fn to<'a>(&mut self, frame: BevFrame<'a>, predict: bool) -> SweepOutputs<'a> {
+        let prediction = match self.predictor.as_mut() {
+            Some(predictor) if predict => {
+                let cameras = self.cameras.near(frame.stamp_ns, self.camera_tolerance_ns);
+                Some(
+                    predictor
+                        .predict(&frame, &cameras)
+                        .map(|forecasts| Prediction {
+                            messages: model_outputs(frame.stamp_ns, &self.base_frame, &forecasts),
+                            forecasts,
+                        }),
+                )
+            }
+            _ => None,
+        };
+        SweepOutputs { frame, prediction }
+    }
 }
 
 impl Pipeline {
@@ -81,11 +109,15 @@ impl Pipeline {
         config: PipelineConfig,
         predictor: Option<Box<dyn ActorPredictor>>,
     ) -> Result<Self, InvalidConfig> {
-        Ok(Self {
-            frontend: Frontend::new(config.perception)?,
+        let answer = Answer {
             cameras: CameraStore::new(&config.cameras),
             predictor,
             camera_tolerance_ns: (config.camera_tolerance_s * 1e9) as i64,
+            base_frame: config.perception.sweeps.base_frame.clone(),
+        };
+        Ok(Self {
+            frontend: Frontend::new(config.perception)?,
+            answer,
         })
     }
 
@@ -96,12 +128,12 @@ impl Pipeline {
     /// Starts a new drive (the next bag): a fresh front end and cameras, the same model.
     pub fn restart(&mut self) -> Result<(), InvalidConfig> {
         self.frontend = Frontend::new(self.frontend.config().clone())?;
-        self.cameras = CameraStore::new(&self.cameras.names());
+        self.answer.cameras.clear();
         Ok(())
     }
 
     pub fn has_model(&self) -> bool {
-        self.predictor.is_some()
+        self.answer.predictor.is_some()
     }
 
     /// A `/tf` (`is_static` false) or `/tf_static` message; returns the transforms stored.
@@ -116,7 +148,7 @@ impl Pipeline {
 
     /// An image or calibration of camera `index` (its place in [`PipelineConfig::cameras`]).
     pub fn on_camera(&mut self, index: usize, message: CameraMessage) -> Result<(), CameraError> {
-        self.cameras.on_message(index, message)
+        self.answer.cameras.on_message(index, message)
     }
 
     /// A LiDAR sweep: its BEV frame, and with `predict` (and a model) the frame's outputs,
@@ -126,23 +158,8 @@ impl Pipeline {
         msg: &PointCloud2,
         predict: bool,
     ) -> Result<SweepOutputs<'_>, FrontendError> {
-        let base_frame = self.frontend.config().sweeps.base_frame.clone();
         let frame = self.frontend.on_point_cloud(msg)?;
-        let prediction = match self.predictor.as_mut() {
-            Some(predictor) if predict => {
-                let cameras = self.cameras.near(frame.stamp_ns, self.camera_tolerance_ns);
-                Some(
-                    predictor
-                        .predict(&frame, &cameras)
-                        .map(|forecasts| Prediction {
-                            messages: model_outputs(frame.stamp_ns, &base_frame, &forecasts),
-                            forecasts,
-                        }),
-                )
-            }
-            _ => None,
-        };
-        Ok(SweepOutputs { frame, prediction })
+        Ok(self.answer.to(frame, predict))
     }
 
     /// A CDR-encoded message routed by its ROS type, as a bag holds it: TF and maps update the
@@ -155,10 +172,7 @@ impl Pipeline {
         data: &[u8],
         predict: bool,
     ) -> Result<Option<SweepOutputs<'_>>, FrontendError> {
-        if type_name == PointCloud2::TYPE_NAME {
-            let msg: PointCloud2 = self.frontend.decode(data)?;
-            return self.on_sweep(&msg, predict).map(Some);
-        }
-        self.frontend.on_cdr(topic, type_name, data).map(|_| None)
+        let frame = self.frontend.on_cdr(topic, type_name, data)?;
+        Ok(frame.map(|frame| self.answer.to(frame, predict)))
     }
 }
