@@ -23,3 +23,21 @@
       warn_period_s: 5.0
       # TF, map and camera messages queued for the worker, 1..100000.
       input_queue_depth: 1024
+    # Tracking of the predicted actors across frames (ids in ~/output/actors, UUIDs in
+    # ~/output/objects, ~/output/tracked_objects).
+    tracker:
+      # Largest distance from a track's predicted centre to a detection's [m], (0, 50].
+      gate_m: 3.0
+      # Matches before a track is confirmed (published in ~/output/tracked_objects), 1..100.
+      birth_hits: 2
+      # A confirmed track dies after this many frames without a match, 0..1000 ...
+      max_misses: 5
+      # ... or once unmatched for this long [s], [0, 60].
+      max_coast_s: 0.5
+      # Detections below this score start no track, [0, 1] (0.1: the decoder's threshold, so
+      # every published actor has one).
+      min_birth_score: 0.1
+      # Weight of the newest finite difference in velocity and yaw rate, (0, 1].
+      velocity_smoothing: 0.5
+      # Most live tracks, 1..4096.
+      max_tracks: 256

@@ -23,10 +23,14 @@ use thiserror::Error;
 use crate::bev::BevTensor;
 use crate::dataset::{scene_samples, DataError, ExampleBuilder, FrameSelection, FrameSelector};
 use crate::inference::TrainedModel;
+use crate::metrics::tracking::{
+    TrackHypothesis, TrackingConfig, TrackingEvaluator, TrackingSummary,
+};
 use crate::metrics::{EvalActor, EvalConfig, EvalDetection, Evaluator, FrameEval, MetricsError};
 use crate::model::network::{NetError, StageTimes};
 use crate::model::ActorForecast;
 use crate::sim::{Split, TrainingSample};
+use crate::tracking::{Tracker, TrackerConfig};
 use crate::train::{TrainConfig, TrainError};
 
 pub use crate::dataset::ground_truth_in_base;
@@ -61,7 +65,11 @@ pub struct SplitEval {
     pub scenes: usize,
     /// Consecutive labelled frames (10 Hz) simulated per scene after the warm-up.
     pub frames_per_scene: usize,
+    /// Build every frame without the map (zero map channels), as a stack without one does.
+    pub ignore_map: bool,
     pub metrics: EvalConfig,
+    /// How the tracks of non-interact splits are scored.
+    pub tracking: TrackingConfig,
 }
 
 impl Default for SplitEval {
@@ -70,7 +78,9 @@ impl Default for SplitEval {
             split: Split::Test,
             scenes: 10,
             frames_per_scene: 10,
+            ignore_map: false,
             metrics: EvalConfig::default(),
+            tracking: TrackingConfig::default(),
         }
     }
 }
@@ -137,6 +147,10 @@ pub struct SplitResult {
     pub frames_evaluated: usize,
     pub inference: InferenceTime,
     pub report: crate::metrics::Report,
+    /// The actors tracked across each scene's frames ([`crate::tracking`], the node's
+    /// defaults) and scored by CLEAR-MOT; `None` for the interact splits, whose frames are not
+    /// contiguous.
+    pub tracking: Option<TrackingSummary>,
 }
 
 impl SplitResult {
@@ -159,14 +173,26 @@ impl SplitResult {
 
     /// The summary line and the report's tables in Markdown.
     pub fn to_markdown(&self) -> String {
-        format!("{}\n\n{}", self.summary(), self.report.to_markdown())
+        let tracking = self
+            .tracking
+            .as_ref()
+            .map_or(String::new(), |t| format!("\n\n{}", t.to_markdown()));
+        format!(
+            "{}\n\n{}{tracking}",
+            self.summary(),
+            self.report.to_markdown()
+        )
     }
 }
 
 impl fmt::Display for SplitResult {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         writeln!(f, "{}", self.summary())?;
-        write!(f, "{}", self.report)
+        write!(f, "{}", self.report)?;
+        match &self.tracking {
+            Some(tracking) => write!(f, "\n{tracking}"),
+            None => Ok(()),
+        }
     }
 }
 
@@ -212,7 +238,7 @@ pub fn evaluate_sample(
     let builder = ExampleBuilder::new(model.config().perception.clone())?;
     let input = builder.frame(sample)?;
     let mut scored = shared_detector_frame(&[model], &input.bev, &input.ground_truth, seed, frame)?;
-    let (eval, times) = scored.remove(0);
+    let (_, eval, times) = scored.remove(0);
     Ok(EvaluatedFrame {
         bev: input.bev,
         eval,
@@ -220,15 +246,15 @@ pub fn evaluate_sample(
     })
 }
 
-/// The first model's detections on `bev`, and each model's prediction stage run on them,
-/// scored against `ground_truth`.
+/// The first model's detections on `bev`, and each model's prediction stage run on them:
+/// its forecasts, and them scored against `ground_truth`.
 fn shared_detector_frame(
     models: &[&TrainedModel],
     bev: &BevTensor,
     ground_truth: &[EvalActor],
     seed: u64,
     frame: usize,
-) -> Result<Vec<(FrameEval, StageTimes)>, EvalError> {
+) -> Result<Vec<(Vec<ActorForecast>, FrameEval, StageTimes)>, EvalError> {
     let model_error = |source| EvalError::Model {
         seed,
         frame,
@@ -251,7 +277,8 @@ fn shared_detector_frame(
                 prediction_s: started.elapsed().as_secs_f64(),
                 ..found.times
             };
-            Ok((frame_eval(&actors, ground_truth.to_vec()), times))
+            let eval = frame_eval(&actors, ground_truth.to_vec());
+            Ok((actors, eval, times))
         })
         .collect()
 }
@@ -292,7 +319,10 @@ pub fn evaluate_shared_detector(
             other.model.detector
         )));
     }
-    let builder = ExampleBuilder::new(first.perception.clone())?;
+    let mut builder = ExampleBuilder::new(first.perception.clone())?;
+    if options.ignore_map {
+        builder = builder.without_map();
+    }
     let template = TrainConfig::of_model(models[0])
         .map_err(Box::new)?
         .scene_template(options.frames_per_scene);
@@ -305,17 +335,50 @@ pub fn evaluate_shared_detector(
     } else {
         FrameSelection::All
     };
+    let contiguous = !options.split.interact_only();
+    let tracker =
+        Tracker::new(TrackerConfig::default()).map_err(|e| EvalError::Options(e.to_string()))?;
+    let mut trackers = vec![tracker; models.len()];
+    let mut tracking: Vec<Option<TrackingEvaluator>> = models
+        .iter()
+        .map(|_| contiguous.then(|| TrackingEvaluator::new(options.tracking.clone())))
+        .collect();
     for seed in seeds.clone() {
         bar.set_message(format!("scene {seed}"));
+        for (tracker, tracking) in trackers.iter_mut().zip(&mut tracking) {
+            tracker.clear();
+            if let Some(tracking) = tracking {
+                tracking.start_sequence();
+            }
+        }
         let mut score = |(index, sample): (usize, TrainingSample)| -> Result<(), EvalError> {
             let input = builder.frame(&sample)?;
             let scored =
                 shared_detector_frame(models, &input.bev, &input.ground_truth, seed, index)?;
-            for ((eval, times), (evaluator, time)) in scored
-                .into_iter()
-                .zip(evaluators.iter_mut().zip(&mut inference))
+            for ((actors, eval, times), ((evaluator, time), (tracker, tracking))) in
+                scored.into_iter().zip(
+                    evaluators
+                        .iter_mut()
+                        .zip(&mut inference)
+                        .zip(trackers.iter_mut().zip(&mut tracking)),
+                )
             {
                 time.add(&times);
+                if let Some(tracking) = tracking {
+                    let update = tracker.update(sample.stamp_ns, &input.map_from_base, &actors);
+                    let hypotheses: Vec<TrackHypothesis> = actors
+                        .iter()
+                        .zip(&update.detection_tracks)
+                        .filter_map(|(actor, track)| {
+                            Some(TrackHypothesis {
+                                track_id: (*track)?,
+                                bbox: actor.bbox,
+                                score: actor.score,
+                            })
+                        })
+                        .collect();
+                    tracking.add_frame(&eval.ground_truth, &hypotheses);
+                }
                 evaluator.add(eval)?;
             }
             evaluated += 1;
@@ -336,8 +399,10 @@ pub fn evaluate_shared_detector(
     evaluators
         .iter()
         .zip(inference)
-        .map(|(evaluator, inference)| {
+        .zip(tracking)
+        .map(|((evaluator, inference), tracking)| {
             Ok(SplitResult {
+                tracking: tracking.map(|t| t.report()),
                 seeds: [seeds.start, seeds.end],
                 interact_only: options.split.interact_only(),
                 frames_simulated: simulated,
@@ -401,6 +466,7 @@ mod tests {
     #[test]
     fn forecasts_become_detections_and_truth_is_kept() {
         let truth = vec![EvalActor {
+            track_id: 1,
             bbox: BevBox {
                 x_m: 3.0,
                 y_m: 4.0,

@@ -5,6 +5,7 @@
 //! Bad input never stops it: each handler returns a typed error, counts it in
 //! [`FrontendCounters`], and leaves the state as it was, so the caller logs and carries on.
 
+use nalgebra::Isometry3;
 use thiserror::Error;
 
 use crate::bev::voxelizer::{InvalidConfig, VoxelizeStats};
@@ -97,6 +98,9 @@ pub struct BevFrame<'a> {
     pub stats: VoxelizeStats,
     pub sweeps_used: usize,
     pub map_used: bool,
+    /// Pose of `base_link` at `stamp_ns` in the sweeps' fixed frame (`map`): where the tracker
+    /// keeps its tracks.
+    pub fixed_from_base: Isometry3<f64>,
 }
 
 /// The front end's state: TF, map, sweep history and the reused output tensor.
@@ -216,6 +220,7 @@ impl Frontend {
             stats,
             sweeps_used: inputs.len(),
             map_used: map_layers.is_some(),
+            fixed_from_base: self.sweeps.fixed_from_base(),
         })
     }
 

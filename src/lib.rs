@@ -8,7 +8,8 @@
 //!   together by [`frontend`];
 //! - model: the detector and the Interaction Transformer ([`model`], plain Rust types in and
 //!   out), trained weights loaded by [`inference`];
-//! - [`pipeline`]: front end → model → output messages for one sweep, the one object that both
+//! - [`tracking`]: the detections of successive frames joined into tracks with stable ids;
+//! - [`pipeline`]: front end → model → tracker → output messages for one sweep, the one object that both
 //!   drivers run: the ROS 2 node ([`node`], DDS in and out) and the bag replay ([`replay`],
 //!   bag in; bag, metrics and pictures out);
 //! - offline: the simulator ([`sim`]) and its labelled frames ([`dataset`]) for training
@@ -44,4 +45,5 @@ pub mod shutdown;
 pub mod sim;
 pub mod sweeps;
 pub mod tf;
+pub mod tracking;
 pub mod train;

@@ -182,6 +182,10 @@ enum Command {
         /// datasets that label only the front camera's view (KITTI).
         #[arg(long)]
         fov_deg: Option<f32>,
+        /// Leave every map out (a bag's `grid_map_msgs/GridMap` messages, a scene's map), as for
+        /// a stack without one.
+        #[arg(long)]
+        no_map: bool,
         /// Where actors count: `nuscenes` (within 50 m of the ego) or `atg4d` (ahead of it,
         /// within 100 m).
         #[arg(long, default_value = "nuscenes", value_parser = parse_region)]
@@ -677,6 +681,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             split,
             bags,
             fov_deg,
+            no_map,
             region,
             scenes,
             frames_per_scene,
@@ -689,7 +694,10 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))
             };
             let Some(split) = split else {
-                let config = PipelineConfig::lidar_only(model.config().perception.clone());
+                let config = PipelineConfig {
+                    ignore_map: no_map,
+                    ..PipelineConfig::lidar_only(model.config().perception.clone())
+                };
                 let mut pipeline = Pipeline::new(config, Some(Box::new(model)))?;
                 let mut options = HarnessOptions {
                     progress: true,
@@ -721,6 +729,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 split,
                 scenes,
                 frames_per_scene,
+                ignore_map: no_map,
                 ..SplitEval::default()
             };
             options.metrics.region = region;

@@ -123,6 +123,11 @@ impl SweepBuffer {
         Ok(outcome)
     }
 
+    /// Pose of the newest sweep's `base_link` in the fixed frame.
+    pub fn fixed_from_base(&self) -> Isometry3<f64> {
+        self.base_from_fixed.inverse()
+    }
+
     /// Drops every sweep (e.g. when the TF tree was reset).
     pub fn clear(&mut self) {
         self.sweeps.clear();

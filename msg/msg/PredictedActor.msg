@@ -1,6 +1,7 @@
 # A detected actor and its predicted future, in the frame of the enclosing message's header.
-# Identifier of the detection within this frame only (not a track id).
-uint32 id
+# The actor's track: the same id in every frame while it is tracked, never reused within a run;
+# 0 when it joined no track (a score below tracker.min_birth_score, or tracker.max_tracks live).
+uint32 track_id
 ActorClass classification
 # Detection confidence in [0, 1].
 float32 score

@@ -81,6 +81,8 @@ pub struct SampleFrame {
     pub bev: BevTensor,
     /// Every labelled actor, in `base_link` of the sample's stamp ([`ground_truth_in_base`]).
     pub ground_truth: Vec<EvalActor>,
+    /// Pose of that `base_link` in `map`.
+    pub map_from_base: Isometry3<f64>,
 }
 
 /// One model input and its labels.
@@ -157,6 +159,8 @@ impl SparseBev {
 #[derive(Debug, Clone)]
 pub struct ExampleBuilder {
     perception: PerceptionConfig,
+    /// Leave the map out of every frame ([`Self::without_map`]).
+    ignore_map: bool,
 }
 
 impl ExampleBuilder {
@@ -165,7 +169,18 @@ impl ExampleBuilder {
             .bev
             .validate()
             .map_err(|e| DataError::Config(e.to_string()))?;
-        Ok(Self { perception })
+        Ok(Self {
+            perception,
+            ignore_map: false,
+        })
+    }
+
+    /// Builds every frame as the node does with no map (zero map channels).
+    pub fn without_map(self) -> Self {
+        Self {
+            ignore_map: true,
+            ..self
+        }
     }
 
     pub fn perception(&self) -> &PerceptionConfig {
@@ -183,7 +198,9 @@ impl ExampleBuilder {
             tf.insert_message(msg, false)
                 .map_err(|e| DataError::from(FrontendError::from(e)))?;
         }
-        frontend.on_grid_map(&sample.map)?;
+        if !self.ignore_map {
+            frontend.on_grid_map(&sample.map)?;
+        }
         let (last, earlier) = sample.sweeps.split_last().ok_or(DataError::NoSweep {
             stamp_ns: sample.stamp_ns,
         })?;
@@ -204,7 +221,11 @@ impl ExampleBuilder {
                 })?;
         let ground_truth =
             ground_truth_in_base(&sample.labels, &map_from_base.inverse(), sample.stamp_ns)?;
-        Ok(SampleFrame { bev, ground_truth })
+        Ok(SampleFrame {
+            bev,
+            ground_truth,
+            map_from_base,
+        })
     }
 
     /// The BEV tensor of the sample's newest sweep and its labels.
@@ -333,6 +354,7 @@ pub fn ground_truth_in_base(
                 })
                 .collect();
             Ok(EvalActor {
+                track_id: actor.track_id,
                 bbox,
                 num_lidar_points: actor.num_lidar_points,
                 future,
@@ -382,6 +404,17 @@ pub fn stack(
     shape: [usize; 3],
     device: &Device,
 ) -> Result<Batch, DataError> {
+    stack_with(examples, shape, device, |_, _| {})
+}
+
+/// [`stack`], with `edit` applied to each example's dense tensor and labels first (training's
+/// augmentation).
+pub fn stack_with(
+    examples: &[&Example],
+    shape: [usize; 3],
+    device: &Device,
+    mut edit: impl FnMut(&mut [f32], &mut Vec<ActorLabel>),
+) -> Result<Batch, DataError> {
     let [channels, rows, cols] = shape;
     let len = channels * rows * cols;
     if let Some(bad) = examples.iter().find(|e| e.bev.len() != len) {
@@ -394,15 +427,20 @@ pub fn stack(
         });
     }
     let mut values = Vec::with_capacity(examples.len() * len);
+    let mut labels = Vec::with_capacity(examples.len());
     for example in examples {
+        let start = values.len();
         example.bev.extend_dense(&mut values);
+        let mut example_labels = example.labels.clone();
+        edit(&mut values[start..], &mut example_labels);
+        labels.push(example_labels);
     }
     Ok(Batch {
         bev: Tensor::from_data(
             TensorData::new(values, [examples.len(), channels, rows, cols]),
             device,
         ),
-        labels: examples.iter().map(|e| e.labels.clone()).collect(),
+        labels,
     })
 }
 

@@ -153,6 +153,7 @@ pub(super) mod tests {
 
     pub fn label(bbox: BevBox, num_lidar_points: u32) -> EvalActor {
         EvalActor {
+            track_id: 0,
             bbox,
             num_lidar_points,
             future: vec![],

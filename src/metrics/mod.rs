@@ -14,6 +14,7 @@ mod error;
 mod fixed_recall;
 mod matching;
 mod report;
+pub mod tracking;
 
 pub use breakdown::{
     Breakdown, BreakdownConfig, BreakdownReport, LabelledFrame, LabelledObject, OperatingPoint,
@@ -49,6 +50,8 @@ pub struct EvalDetection {
 /// One ground-truth vehicle and where it went, in the frame's `base_link`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EvalActor {
+    /// The label's track, the same in every frame of its scene (tracking metrics match by it).
+    pub track_id: u32,
     pub bbox: BevBox,
     /// LiDAR points inside the box. With 0 the actor is unobservable and ignored (paper §IV:
     /// "We ignore object labels that are not observable by the LiDAR").

@@ -33,10 +33,9 @@ use thiserror::Error;
 use tokio::sync::mpsc;
 use tracing::{info, warn};
 
-use crate::bev::voxelizer::InvalidConfig;
 use crate::config::ConfigError;
 use crate::inference::{default_device, ModelError, TrainedModel};
-use crate::pipeline::{ActorPredictor, Pipeline, PipelineConfig};
+use crate::pipeline::{ActorPredictor, Pipeline, PipelineConfig, PipelineConfigError};
 use crate::ros::args::{NodeArgs, RosArgsError};
 use crate::ros::dds::{context_from_env, DdsError};
 use crate::shutdown::ShutdownSignal;
@@ -62,7 +61,7 @@ pub enum NodeError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     #[error(transparent)]
-    FrontEnd(#[from] InvalidConfig),
+    Pipeline(#[from] PipelineConfigError),
     #[error(transparent)]
     Dds(#[from] DdsError),
     #[error(transparent)]
@@ -120,6 +119,8 @@ pub fn run_node_with(
             perception: settings.perception.clone().unwrap_or_default(),
             cameras: settings.node.cameras.clone(),
             camera_tolerance_s: settings.node.camera_tolerance_s,
+            ignore_map: false,
+            tracker: settings.tracker.clone(),
         },
         predictor,
     )?;

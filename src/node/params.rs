@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::ros::args::NodeArgs;
+use crate::tracking::TrackerConfig;
 
 /// Which image message the cameras publish.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -110,6 +111,8 @@ impl NodeConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeSettings {
     pub node: NodeConfig,
+    /// `tracker:` section: how actors keep their ids across frames.
+    pub tracker: TrackerConfig,
     /// From `node.perception_params`; `None`: the weights' own (the default front end
     /// without weights).
     pub perception: Option<PerceptionConfig>,
@@ -126,6 +129,10 @@ impl NodeSettings {
         apply_overrides(&mut params, &args.param_overrides)?;
         let node: NodeConfig = params.section("node")?;
         node.validate()?;
+        let tracker: TrackerConfig = params.section("tracker")?;
+        tracker
+            .validate()
+            .map_err(|e| ConfigError::Invalid(e.to_string()))?;
         let perception = match &node.perception_params {
             Some(path) => {
                 let mut params = RosParams::from_file(path, PerceptionConfig::NODE_NAME)?;
@@ -148,7 +155,11 @@ impl NodeSettings {
                 None
             }
         };
-        Ok(Self { node, perception })
+        Ok(Self {
+            node,
+            tracker,
+            perception,
+        })
     }
 
     /// The weights file, if it exists.

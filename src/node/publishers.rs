@@ -11,7 +11,7 @@ use super::worker::{FrameOutput, Output};
 use crate::ros::args::NodeArgs;
 use crate::ros::dds::{create_topic, DdsError};
 use crate::ros::msgs::autoware_internal_debug_msgs::Float64Stamped;
-use crate::ros::msgs::autoware_perception_msgs::PredictedObjects;
+use crate::ros::msgs::autoware_perception_msgs::{PredictedObjects, TrackedObjects};
 use crate::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use crate::ros::msgs::interaction_transformer_msgs::PredictedActors;
 use crate::ros::msgs::visualization_msgs::MarkerArray;
@@ -20,6 +20,7 @@ use crate::ros::msgs::RosMessage;
 struct ModelPublishers {
     actors: Publisher<PredictedActors>,
     objects: Publisher<PredictedObjects>,
+    tracked_objects: Publisher<TrackedObjects>,
     markers: Publisher<MarkerArray>,
 }
 
@@ -27,6 +28,7 @@ impl ModelPublishers {
     fn subscription_count(&self, node: &Node) -> usize {
         self.actors.get_subscription_count(node)
             + self.objects.get_subscription_count(node)
+            + self.tracked_objects.get_subscription_count(node)
             + self.markers.get_subscription_count(node)
     }
 }
@@ -72,6 +74,12 @@ impl Publishers {
             Some(ModelPublishers {
                 actors: advertise(node, args, topics::ACTORS, topics::reliable_qos(1))?,
                 objects: advertise(node, args, topics::OBJECTS, topics::reliable_qos(1))?,
+                tracked_objects: advertise(
+                    node,
+                    args,
+                    topics::TRACKED_OBJECTS,
+                    topics::reliable_qos(1),
+                )?,
                 markers: advertise(node, args, topics::MARKERS, topics::reliable_qos(1))?,
             })
         } else {
@@ -125,6 +133,10 @@ impl Publishers {
             model
                 .objects
                 .publish(outputs.objects)
+                .map_err(|e| e.to_string())?;
+            model
+                .tracked_objects
+                .publish(outputs.tracked_objects)
                 .map_err(|e| e.to_string())?;
             model
                 .markers

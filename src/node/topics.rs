@@ -11,6 +11,7 @@
 //! | `/tf_static`                           | `tf2_msgs/msg/TFMessage`                        | in  | reliable, transient local, keep last 100 |
 //! | `~/output/actors`                      | `interaction_transformer_msgs/msg/PredictedActors` | out | reliable, volatile, keep last 1   |
 //! | `~/output/objects`                     | `autoware_perception_msgs/msg/PredictedObjects` | out | reliable, volatile, keep last 1       |
+//! | `~/output/tracked_objects`             | `autoware_perception_msgs/msg/TrackedObjects`   | out | reliable, volatile, keep last 1       |
 //! | `~/output/markers`                     | `visualization_msgs/msg/MarkerArray`            | out | reliable, volatile, keep last 1       |
 //! | `~/debug/processing_time_ms`           | `autoware_internal_debug_msgs/msg/Float64Stamped` | out | reliable, volatile, keep last 1     |
 //! | `~/debug/pipeline_latency_ms`          | `autoware_internal_debug_msgs/msg/Float64Stamped` | out | reliable, volatile, keep last 1     |
@@ -19,10 +20,12 @@
 //! Frames: sweeps arrive in their sensor frame and are motion-compensated into
 //! `sweeps.base_frame` (`base_link`) through TF and `sweeps.fixed_frame` (`map`); outputs are in
 //! `base_link`, stamped with the sweep's stamp. The map arrives in its own frame and is placed
-//! with TF. `~/output/*` are published only with a model (never invented outputs), all three
+//! with TF. `~/output/*` are published only with a model (never invented outputs), all four
 //! for every frame with the same header; `~/output/objects` carries the actors as Autoware
-//! `PredictedObjects` (mapping: [`crate::pipeline::predicted_objects`]). Inference runs only while at least one of them
-//! has a subscriber.
+//! `PredictedObjects` (mapping: [`crate::pipeline::predicted_objects`]), each with its track's
+//! id ([`crate::tracking`]), and `~/output/tracked_objects` the confirmed tracks
+//! ([`crate::pipeline::tracked_objects`]). Inference runs only while at least one of them has a
+//! subscriber.
 //!
 //! A best-effort input matches reliable and best-effort publishers alike; the reliable inputs
 //! (TF, map) need reliable publishers, as `tf2` and map servers are. Transient local: RustDDS
@@ -43,6 +46,7 @@ pub const TF: &str = "/tf";
 pub const TF_STATIC: &str = "/tf_static";
 pub use crate::pipeline::{
     ACTORS_TOPIC as ACTORS, MARKERS_TOPIC as MARKERS, OBJECTS_TOPIC as OBJECTS,
+    TRACKED_OBJECTS_TOPIC as TRACKED_OBJECTS,
 };
 pub const PROCESSING_TIME: &str = "~/debug/processing_time_ms";
 pub const PIPELINE_LATENCY: &str = "~/debug/pipeline_latency_ms";

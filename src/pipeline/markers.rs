@@ -20,7 +20,7 @@ fn class_color(class: ActorClass) -> ColorRGBA {
     ColorRGBA { r, g, b, a: 0.6 }
 }
 
-/// Boxes (namespace `actors`) and trajectories (`trajectories`), both with the actor's id.
+/// Boxes (namespace `actors`) and trajectories (`trajectories`), both with the actor's track id.
 pub fn actor_markers(actors: &PredictedActors) -> MarkerArray {
     let clear = Marker {
         header: actors.header.clone(),
@@ -30,7 +30,7 @@ pub fn actor_markers(actors: &PredictedActors) -> MarkerArray {
     let mut markers = vec![clear];
     for actor in &actors.actors {
         let color = class_color(actor.classification);
-        let id = actor.id as i32;
+        let id = actor.track_id as i32;
         markers.push(Marker {
             header: actors.header.clone(),
             ns: "actors".into(),
@@ -103,7 +103,7 @@ mod tests {
             },
             actors: vec![
                 PredictedActor {
-                    id: 3,
+                    track_id: 3,
                     classification: ActorClass {
                         value: ActorClass::CAR,
                     },
@@ -126,7 +126,7 @@ mod tests {
                     ..Default::default()
                 },
                 PredictedActor {
-                    id: 4,
+                    track_id: 4,
                     ..Default::default()
                 },
             ],

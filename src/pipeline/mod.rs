@@ -1,7 +1,7 @@
 //! One sweep's way from sensor messages to output messages, with no ROS transport in it: the
 //! [`Frontend`] (TF, map, sweeps → BEV tensor), the cameras near the sweep in time, the model
-//! behind [`ActorPredictor`], and the `~/output/*` messages built from its plain results
-//! ([`model_outputs`]). The ROS 2 node (DDS in and out) and the bag replay (bag in; bag,
+//! behind [`ActorPredictor`], the [`Tracker`] that gives its actors stable ids, and the
+//! `~/output/*` messages built from their plain results ([`model_outputs`]). The ROS 2 node (DDS in and out) and the bag replay (bag in; bag,
 //! metrics and pictures out) are two drivers of this one object: both hand every sweep to
 //! [`Pipeline::on_sweep`], so what a recorded replay writes is what the node publishes.
 
@@ -11,6 +11,8 @@ mod objects;
 mod outputs;
 mod predictor;
 
+use thiserror::Error;
+
 use crate::bev::voxelizer::InvalidConfig;
 use crate::config::PerceptionConfig;
 use crate::frontend::{BevFrame, Frontend, FrontendError};
@@ -18,12 +20,15 @@ use crate::model::ActorForecast;
 use crate::ros::msgs::grid_map_msgs::GridMap;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::tf2_msgs::TFMessage;
+use crate::ros::msgs::RosMessage;
+use crate::tracking::{InvalidTrackerConfig, TrackUpdate, Tracker, TrackerConfig};
 
 pub use cameras::{CameraError, CameraMessage, CameraStore};
 pub use markers::actor_markers;
-pub use objects::{object_uuid, predicted_objects, MAX_PATH_POSES};
+pub use objects::{object_uuid, predicted_objects, tracked_objects, MAX_PATH_POSES};
 pub use outputs::{
     model_outputs, ModelOutputs, ACTORS_TOPIC, MARKERS_TOPIC, NOMINAL_HEIGHT_M, OBJECTS_TOPIC,
+    TRACKED_OBJECTS_TOPIC,
 };
 pub use predictor::{ActorPredictor, CameraSnapshot, PredictError};
 
@@ -36,6 +41,20 @@ pub struct PipelineConfig {
     pub cameras: Vec<String>,
     /// A camera image goes to the model only if its stamp is this close to the sweep's [s].
     pub camera_tolerance_s: f64,
+    /// Map messages are dropped unread, so every frame is built as without a map (`itx eval
+    /// --no-map` measures what the map buys).
+    pub ignore_map: bool,
+    /// How predicted actors are joined into tracks across frames.
+    pub tracker: TrackerConfig,
+}
+
+/// A pipeline setting out of range.
+#[derive(Debug, Error)]
+pub enum PipelineConfigError {
+    #[error(transparent)]
+    FrontEnd(#[from] InvalidConfig),
+    #[error(transparent)]
+    Tracker(#[from] InvalidTrackerConfig),
 }
 
 impl PipelineConfig {
@@ -45,6 +64,8 @@ impl PipelineConfig {
             perception,
             cameras: Vec::new(),
             camera_tolerance_s: 0.05,
+            ignore_map: false,
+            tracker: TrackerConfig::default(),
         }
     }
 }
@@ -54,6 +75,8 @@ impl PipelineConfig {
 pub struct Prediction {
     /// As the network gave them, for metrics and pictures.
     pub forecasts: Vec<ActorForecast>,
+    /// The tracks after this frame, and which track each forecast joined.
+    pub tracks: TrackUpdate,
     /// As they are published.
     pub messages: ModelOutputs,
 }
@@ -72,6 +95,8 @@ pub struct Pipeline {
     frontend: Frontend,
     /// Cameras, model and output frame: what answers a built frame.
     answer: Answer,
+    /// [`PipelineConfig::ignore_map`].
+    ignore_map: bool,
 }
 
 /// What turns a BEV frame into the model's answer; apart from the front end, so it can run
@@ -82,6 +107,7 @@ struct Answer {
     camera_tolerance_ns: i64,
     /// `sweeps.base_frame`: the outputs' frame.
     base_frame: String,
+    tracker: Tracker,
 }
 
 impl Answer {
@@ -89,14 +115,21 @@ impl Answer {
         let prediction = match self.predictor.as_mut() {
             Some(predictor) if predict => {
                 let cameras = self.cameras.near(frame.stamp_ns, self.camera_tolerance_ns);
-                Some(
-                    predictor
-                        .predict(&frame, &cameras)
-                        .map(|forecasts| Prediction {
-                            messages: model_outputs(frame.stamp_ns, &self.base_frame, &forecasts),
-                            forecasts,
-                        }),
-                )
+                Some(predictor.predict(&frame, &cameras).map(|forecasts| {
+                    let tracks =
+                        self.tracker
+                            .update(frame.stamp_ns, &frame.fixed_from_base, &forecasts);
+                    Prediction {
+                        messages: model_outputs(
+                            frame.stamp_ns,
+                            &self.base_frame,
+                            &forecasts,
+                            &tracks,
+                        ),
+                        forecasts,
+                        tracks,
+                    }
+                }))
             }
             _ => None,
         };
@@ -108,16 +141,18 @@ impl Pipeline {
     pub fn new(
         config: PipelineConfig,
         predictor: Option<Box<dyn ActorPredictor>>,
-    ) -> Result<Self, InvalidConfig> {
+    ) -> Result<Self, PipelineConfigError> {
         let answer = Answer {
             cameras: CameraStore::new(&config.cameras),
             predictor,
             camera_tolerance_ns: (config.camera_tolerance_s * 1e9) as i64,
             base_frame: config.perception.sweeps.base_frame.clone(),
+            tracker: Tracker::new(config.tracker)?,
         };
         Ok(Self {
             frontend: Frontend::new(config.perception)?,
             answer,
+            ignore_map: config.ignore_map,
         })
     }
 
@@ -125,10 +160,11 @@ impl Pipeline {
         &self.frontend
     }
 
-    /// Starts a new drive (the next bag): a fresh front end and cameras, the same model.
+    /// Starts a new drive (the next bag): a fresh front end, cameras and tracks, the same model.
     pub fn restart(&mut self) -> Result<(), InvalidConfig> {
         self.frontend = Frontend::new(self.frontend.config().clone())?;
         self.answer.cameras.clear();
+        self.answer.tracker.clear();
         Ok(())
     }
 
@@ -143,6 +179,9 @@ impl Pipeline {
 
     /// A new map; replaces the previous one.
     pub fn on_grid_map(&mut self, msg: &GridMap) -> Result<(), FrontendError> {
+        if self.ignore_map {
+            return Ok(());
+        }
         self.frontend.on_grid_map(msg)
     }
 
@@ -172,6 +211,9 @@ impl Pipeline {
         data: &[u8],
         predict: bool,
     ) -> Result<Option<SweepOutputs<'_>>, FrontendError> {
+        if self.ignore_map && type_name == GridMap::TYPE_NAME {
+            return Ok(None);
+        }
         let frame = self.frontend.on_cdr(topic, type_name, data)?;
         Ok(frame.map(|frame| self.answer.to(frame, predict)))
     }

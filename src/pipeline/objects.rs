@@ -3,9 +3,9 @@
 //! output where it takes `map_based_prediction`'s. Same header (stamp of the sweep, frame
 //! `base_link`), one object per actor, in order:
 //!
-//! - `object_id`: the actor id in a fixed version-8 UUID (RFC 9562), `69747800-0000-8000-8000-`
-//!   then the id as 12 hex digits (big-endian in the last 4 bytes): `…-000000000007` is actor 7.
-//!   Like the actor ids, it names an actor within one frame only (the detector does not track).
+//! - `object_id`: the actor's track id in a fixed version-8 UUID (RFC 9562),
+//!   `69747800-0000-8000-8000-` then the id as 12 hex digits (big-endian in the last 4 bytes):
+//!   `…-000000000007` is track 7, the same in every frame while the actor is tracked.
 //! - `existence_probability`: the detection score.
 //! - `classification`: one entry with probability 1.0: `TRUCK` and `BUS` actors keep their
 //!   class, everything else is `CAR` (the detector is trained on vehicles and reports no class).
@@ -17,19 +17,28 @@
 //! - one `predicted_paths` entry of confidence 1.0: the current pose, then every waypoint (z at
 //!   the box centre, orientation from its yaw), `time_step` apart (the first waypoint's time,
 //!   0.5 s), at most 100 poses (the message's bound).
+//!
+//! `~/output/tracked_objects` (`autoware_perception_msgs/TrackedObjects`, same header): the
+//! confirmed tracks ([`crate::tracking`]), coasting ones included, for stacks that run their own
+//! prediction: the same `object_id`, classification and shape, the track's pose, its smoothed
+//! velocity and yaw rate (object frame), `orientation_availability = AVAILABLE` (the detector
+//! tells front from back), `is_stationary` below 0.5 m/s; covariances all zeros, as above.
 
 use nalgebra::{Rotation2, Vector2};
 
+use super::outputs::NOMINAL_HEIGHT_M;
 use crate::ros::msgs::autoware_perception_msgs::{
     ObjectClassification, PredictedObject, PredictedObjectKinematics, PredictedObjects,
-    PredictedPath, Shape,
+    PredictedPath, Shape, TrackedObject, TrackedObjectKinematics, TrackedObjects,
 };
 use crate::ros::msgs::geometry_msgs::{
     AccelWithCovariance, Point, Pose, PoseWithCovariance, Quaternion, Twist, TwistWithCovariance,
     Vector3,
 };
 use crate::ros::msgs::interaction_transformer_msgs::{ActorClass, PredictedActor, PredictedActors};
+use crate::ros::msgs::std_msgs::Header;
 use crate::ros::msgs::unique_identifier_msgs::Uuid;
+use crate::tracking::TrackedActor;
 
 /// Most poses in a `PredictedPath` (`geometry_msgs/Pose[<=100] path`).
 pub const MAX_PATH_POSES: usize = 100;
@@ -37,12 +46,98 @@ pub const MAX_PATH_POSES: usize = 100;
 /// Bytes 0–11 of every object id: "itx", version 8 (byte 6), RFC 4122 variant (byte 8).
 const UUID_PREFIX: [u8; 12] = [b'i', b't', b'x', 0, 0, 0, 0x80, 0, 0x80, 0, 0, 0];
 
-/// The object id of actor `actor_id` (see the module docs).
-pub fn object_uuid(actor_id: u32) -> Uuid {
+/// Slower than this a track is `is_stationary` [m/s].
+const STATIONARY_BELOW_MPS: f64 = 0.5;
+
+/// The object id of track `track_id` (see the module docs).
+pub fn object_uuid(track_id: u32) -> Uuid {
     let mut uuid = [0; 16];
     uuid[..12].copy_from_slice(&UUID_PREFIX);
-    uuid[12..].copy_from_slice(&actor_id.to_be_bytes());
+    uuid[12..].copy_from_slice(&track_id.to_be_bytes());
     Uuid { uuid }
+}
+
+/// The confirmed `tracks` as Autoware tracked objects under `header`.
+pub fn tracked_objects(header: Header, tracks: &[TrackedActor]) -> TrackedObjects {
+    TrackedObjects {
+        header,
+        objects: tracks
+            .iter()
+            .filter(|t| t.confirmed)
+            .map(tracked_object)
+            .collect(),
+    }
+}
+
+fn tracked_object(track: &TrackedActor) -> TrackedObject {
+    let b = track.bbox;
+    let [vx_mps, vy_mps] = track.velocity_mps;
+    TrackedObject {
+        object_id: object_uuid(track.track_id),
+        existence_probability: track.score,
+        classification: vec![classification(ActorClass::of(track.class))],
+        kinematics: TrackedObjectKinematics {
+            pose_with_covariance: PoseWithCovariance {
+                pose: Pose {
+                    position: Point {
+                        x: f64::from(b.x_m),
+                        y: f64::from(b.y_m),
+                        z: 0.5 * NOMINAL_HEIGHT_M,
+                    },
+                    orientation: Quaternion::from_yaw(f64::from(b.yaw_rad)),
+                },
+                ..Default::default()
+            },
+            twist_with_covariance: TwistWithCovariance {
+                twist: Twist {
+                    linear: Vector3 {
+                        x: vx_mps,
+                        y: vy_mps,
+                        z: 0.0,
+                    },
+                    angular: Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: track.yaw_rate_radps,
+                    },
+                },
+                ..Default::default()
+            },
+            acceleration_with_covariance: AccelWithCovariance::default(),
+            orientation_availability: TrackedObjectKinematics::AVAILABLE,
+            is_stationary: vx_mps.hypot(vy_mps) < STATIONARY_BELOW_MPS,
+        },
+        shape: bounding_box(
+            f64::from(b.length_m),
+            f64::from(b.width_m),
+            NOMINAL_HEIGHT_M,
+        ),
+    }
+}
+
+/// Autoware's class for ours: `TRUCK` and `BUS` keep theirs, every other vehicle is `CAR`.
+fn classification(class: ActorClass) -> ObjectClassification {
+    let label = match class.value {
+        ActorClass::TRUCK => ObjectClassification::TRUCK,
+        ActorClass::BUS => ObjectClassification::BUS,
+        _ => ObjectClassification::CAR,
+    };
+    ObjectClassification {
+        label,
+        probability: 1.0,
+    }
+}
+
+fn bounding_box(length_m: f64, width_m: f64, height_m: f64) -> Shape {
+    Shape {
+        shape_type: Shape::BOUNDING_BOX,
+        footprint: Default::default(),
+        dimensions: Vector3 {
+            x: length_m,
+            y: width_m,
+            z: height_m,
+        },
+    }
 }
 
 /// The Autoware objects of one frame of actors.
@@ -54,18 +149,10 @@ pub fn predicted_objects(actors: &PredictedActors) -> PredictedObjects {
 }
 
 fn predicted_object(actor: &PredictedActor) -> PredictedObject {
-    let label = match actor.classification.value {
-        ActorClass::TRUCK => ObjectClassification::TRUCK,
-        ActorClass::BUS => ObjectClassification::BUS,
-        _ => ObjectClassification::CAR,
-    };
     PredictedObject {
-        object_id: object_uuid(actor.id),
+        object_id: object_uuid(actor.track_id),
         existence_probability: actor.score,
-        classification: vec![ObjectClassification {
-            label,
-            probability: 1.0,
-        }],
+        classification: vec![classification(actor.classification)],
         kinematics: PredictedObjectKinematics {
             initial_pose_with_covariance: PoseWithCovariance {
                 pose: actor.pose,
@@ -78,15 +165,7 @@ fn predicted_object(actor: &PredictedActor) -> PredictedObject {
             initial_acceleration_with_covariance: AccelWithCovariance::default(),
             predicted_paths: predicted_path(actor).into_iter().collect(),
         },
-        shape: Shape {
-            shape_type: Shape::BOUNDING_BOX,
-            footprint: Default::default(),
-            dimensions: Vector3 {
-                x: actor.length,
-                y: actor.width,
-                z: actor.height,
-            },
-        },
+        shape: bounding_box(actor.length, actor.width, actor.height),
     }
 }
 
@@ -165,7 +244,7 @@ mod tests {
     /// An actor at (10, 5) facing +y, moving 1 m along +y and turning 0.1 rad per 0.5 s.
     fn actor(id: u32, class: u8, waypoints: usize) -> PredictedActor {
         PredictedActor {
-            id,
+            track_id: id,
             classification: ActorClass { value: class },
             score: 0.8,
             pose: Pose {

@@ -2,9 +2,9 @@
 //! publishes them and the bag replay records them, byte for byte the same.
 
 use super::markers::actor_markers;
-use super::objects::predicted_objects;
+use super::objects::{predicted_objects, tracked_objects};
 use crate::model::ActorForecast;
-use crate::ros::msgs::autoware_perception_msgs::PredictedObjects;
+use crate::ros::msgs::autoware_perception_msgs::{PredictedObjects, TrackedObjects};
 use crate::ros::msgs::builtin_interfaces::{Duration, Time};
 use crate::ros::msgs::geometry_msgs::{Point, Pose, Quaternion};
 use crate::ros::msgs::interaction_transformer_msgs::{
@@ -12,11 +12,14 @@ use crate::ros::msgs::interaction_transformer_msgs::{
 };
 use crate::ros::msgs::std_msgs::Header;
 use crate::ros::msgs::visualization_msgs::MarkerArray;
+use crate::tracking::TrackUpdate;
 
 /// `interaction_transformer_msgs/PredictedActors`, before remapping.
 pub const ACTORS_TOPIC: &str = "~/output/actors";
 /// The same actors as Autoware `PredictedObjects`.
 pub const OBJECTS_TOPIC: &str = "~/output/objects";
+/// The confirmed tracks as Autoware `TrackedObjects`, for stacks that run their own prediction.
+pub const TRACKED_OBJECTS_TOPIC: &str = "~/output/tracked_objects";
 /// RViz markers of the actors.
 pub const MARKERS_TOPIC: &str = "~/output/markers";
 
@@ -30,26 +33,36 @@ pub struct ModelOutputs {
     pub actors: PredictedActors,
     /// `~/output/objects`: the same actors for Autoware (see [`predicted_objects`]).
     pub objects: PredictedObjects,
+    /// `~/output/tracked_objects`: the confirmed tracks (see [`tracked_objects`]).
+    pub tracked_objects: TrackedObjects,
     /// `~/output/markers`.
     pub markers: MarkerArray,
 }
 
-/// The outputs of one frame's `forecasts`, stamped `stamp_ns` in `base_frame`; actor ids are
-/// the forecasts' order.
-pub fn model_outputs(stamp_ns: i64, base_frame: &str, forecasts: &[ActorForecast]) -> ModelOutputs {
+/// The outputs of one frame's `forecasts` and the `tracks` they were joined into, stamped
+/// `stamp_ns` in `base_frame`.
+pub fn model_outputs(
+    stamp_ns: i64,
+    base_frame: &str,
+    forecasts: &[ActorForecast],
+    tracks: &TrackUpdate,
+) -> ModelOutputs {
+    let header = Header {
+        stamp: Time::from_nanos(stamp_ns),
+        frame_id: base_frame.to_owned(),
+    };
+    let track_ids = tracks.detection_tracks.iter().map(|id| id.unwrap_or(0));
     let actors = PredictedActors {
-        header: Header {
-            stamp: Time::from_nanos(stamp_ns),
-            frame_id: base_frame.to_owned(),
-        },
+        header: header.clone(),
         actors: forecasts
             .iter()
-            .enumerate()
-            .map(|(id, forecast)| predicted_actor(id as u32, forecast))
+            .zip(track_ids.chain(std::iter::repeat(0)))
+            .map(|(forecast, track_id)| predicted_actor(track_id, forecast))
             .collect(),
     };
     ModelOutputs {
         objects: predicted_objects(&actors),
+        tracked_objects: tracked_objects(header, &tracks.tracks),
         markers: actor_markers(&actors),
         actors,
     }
@@ -57,7 +70,7 @@ pub fn model_outputs(stamp_ns: i64, base_frame: &str, forecasts: &[ActorForecast
 
 /// A forecast as the message: f64 pose with a yaw quaternion, the box centre at half the
 /// nominal height.
-fn predicted_actor(id: u32, forecast: &ActorForecast) -> PredictedActor {
+fn predicted_actor(track_id: u32, forecast: &ActorForecast) -> PredictedActor {
     let b = forecast.bbox;
     let trajectory = forecast
         .waypoints
@@ -76,7 +89,7 @@ fn predicted_actor(id: u32, forecast: &ActorForecast) -> PredictedActor {
         })
         .collect();
     PredictedActor {
-        id,
+        track_id,
         classification: ActorClass::of(forecast.class),
         score: forecast.score,
         pose: Pose {
@@ -85,21 +98,11 @@ fn predicted_actor(id: u32, forecast: &ActorForecast) -> PredictedActor {
                 y: f64::from(b.y_m),
                 z: 0.5 * NOMINAL_HEIGHT_M,
             },
-            orientation: yaw_quaternion(f64::from(b.yaw_rad)),
+            orientation: Quaternion::from_yaw(f64::from(b.yaw_rad)),
         },
         length: f64::from(b.length_m),
         width: f64::from(b.width_m),
         height: NOMINAL_HEIGHT_M,
         trajectory,
-    }
-}
-
-fn yaw_quaternion(yaw_rad: f64) -> Quaternion {
-    let (sin, cos) = (0.5 * yaw_rad).sin_cos();
-    Quaternion {
-        x: 0.0,
-        y: 0.0,
-        z: sin,
-        w: cos,
     }
 }

@@ -28,12 +28,17 @@ use crate::bev::voxelizer::InvalidConfig;
 use crate::bev::{BevTensor, VoxelizerConfig};
 use crate::evaluation::{frame_eval, ground_truth_in_base};
 use crate::frontend::{BevFrame, FrontendCounters};
+use crate::metrics::tracking::{
+    TrackHypothesis, TrackingConfig, TrackingEvaluator, TrackingSummary,
+};
 use crate::metrics::{
     Breakdown, BreakdownConfig, BreakdownReport, EvalActor, EvalConfig, Evaluator, LabelledFrame,
     LabelledObject, MetricsError, Report,
 };
 use crate::model::ActorForecast;
-use crate::pipeline::{Pipeline, SweepOutputs, ACTORS_TOPIC, MARKERS_TOPIC, OBJECTS_TOPIC};
+use crate::pipeline::{
+    Pipeline, SweepOutputs, ACTORS_TOPIC, MARKERS_TOPIC, OBJECTS_TOPIC, TRACKED_OBJECTS_TOPIC,
+};
 use crate::player::topic_qos;
 use crate::render::RenderError;
 use crate::render::{render_frame, FrameOverlay};
@@ -117,6 +122,8 @@ pub struct HarnessSummary {
     pub unmatched_ground_truth: u64,
     pub report: Option<Report>,
     pub breakdown: Option<BreakdownReport>,
+    /// The published track ids scored against the labels' (CLEAR-MOT, each bag a sequence).
+    pub tracking: Option<TrackingSummary>,
     pub recorded: Option<PathBuf>,
     pub rendered: Vec<PathBuf>,
     pub stopped_early: bool,
@@ -172,6 +179,7 @@ pub fn run(
         pending_truth: BTreeMap::new(),
         breakdown: Breakdown::default(),
         evaluator: Evaluator::default(),
+        tracking: TrackingEvaluator::new(TrackingConfig::default()),
         bar: progress_bar(options.progress, sweeps_total),
         summary: HarnessSummary {
             bags: bags.len(),
@@ -190,6 +198,7 @@ pub fn run(
             .map(|t| t.name.clone())
             .collect();
         pipeline.restart()?;
+        state.tracking.start_sequence();
         let replay = replay_bag(
             reader,
             pipeline,
@@ -224,6 +233,7 @@ pub fn run(
     if options.evaluate {
         summary.report = Some(state.evaluator.report(&EvalConfig::default())?);
         summary.breakdown = Some(state.breakdown.report(&options.breakdown)?);
+        summary.tracking = Some(state.tracking.report());
     }
     if let Some(recorder) = state.recorder {
         summary.recorded = Some(recorder.finish()?);
@@ -243,11 +253,12 @@ struct Harness<'a> {
     latched_inputs: Vec<String>,
     latencies_s: Vec<f64>,
     /// Forecasts by sweep stamp [ns], waiting for their ground truth.
-    pending_frames: BTreeMap<i64, Vec<ActorForecast>>,
+    pending_frames: BTreeMap<i64, PendingFrame>,
     /// Ground truth in `base_link` by stamp [ns], waiting for its frame.
     pending_truth: BTreeMap<i64, FrameTruth>,
     evaluator: Evaluator,
     breakdown: Breakdown,
+    tracking: TrackingEvaluator,
     bar: ProgressBar,
     summary: HarnessSummary,
     /// A frame due for drawing, waiting for its ground truth.
@@ -340,16 +351,17 @@ impl Harness<'_> {
 
     /// Scores the frame at `stamp_ns` once both its prediction and its ground truth are in.
     fn try_evaluate(&mut self, stamp_ns: i64) {
-        let (Some(actors), Some(truth)) = (
+        let (Some(pending), Some(truth)) = (
             self.pending_frames.get(&stamp_ns),
             self.pending_truth.get(&stamp_ns),
         ) else {
             return;
         };
+        let actors = &pending.forecasts;
         // The paper's metrics see what the labels cover: the vehicles, and of both only what
         // lies in the labelled field of view.
         let judged = &self.options.breakdown;
-        let vehicles = truth
+        let vehicles: Vec<EvalActor> = truth
             .actors
             .iter()
             .zip(&truth.is_vehicle)
@@ -374,6 +386,17 @@ impl Harness<'_> {
                 })
                 .collect(),
         };
+        let hypotheses: Vec<TrackHypothesis> = actors
+            .iter()
+            .zip(&pending.track_ids)
+            .filter(|(f, &id)| id != 0 && judged.judges(&f.bbox))
+            .map(|(f, &track_id)| TrackHypothesis {
+                track_id,
+                bbox: f.bbox,
+                score: f.score,
+            })
+            .collect();
+        self.tracking.add_frame(&vehicles, &hypotheses);
         let frame = frame_eval(&forecasts, vehicles);
         self.pending_frames.remove(&stamp_ns);
         self.pending_truth.remove(&stamp_ns);
@@ -458,13 +481,22 @@ impl ReplaySink for Harness<'_> {
         let log_time_ns = message.log_time_ns;
         self.record(ACTORS_TOPIC, log_time_ns, &messages.actors);
         self.record(OBJECTS_TOPIC, log_time_ns, &messages.objects);
+        self.record(
+            TRACKED_OBJECTS_TOPIC,
+            log_time_ns,
+            &messages.tracked_objects,
+        );
         self.record(MARKERS_TOPIC, log_time_ns, &messages.markers);
         self.render(&frame, &prediction.forecasts);
         if self.options.evaluate {
+            let track_ids = messages.actors.actors.iter().map(|a| a.track_id).collect();
             insert_bounded(
                 &mut self.pending_frames,
                 frame.stamp_ns,
-                prediction.forecasts,
+                PendingFrame {
+                    forecasts: prediction.forecasts,
+                    track_ids,
+                },
             );
             self.try_evaluate(frame.stamp_ns);
         }
@@ -494,6 +526,12 @@ impl ReplaySink for Harness<'_> {
             self.on_ground_truth(pipeline, message);
         }
     }
+}
+
+/// One frame's forecasts and the track id each was published with (0: none).
+struct PendingFrame {
+    forecasts: Vec<ActorForecast>,
+    track_ids: Vec<u32>,
 }
 
 /// One frame's labelled objects, and which of them are vehicles (the detector's classes).
@@ -568,6 +606,9 @@ impl fmt::Display for HarnessSummary {
             write!(f, "{report}")?;
             if let Some(breakdown) = &self.breakdown {
                 write!(f, "\n{}", breakdown.to_markdown())?;
+            }
+            if let Some(tracking) = &self.tracking {
+                write!(f, "\n{tracking}")?;
             }
         }
         if self.stopped_early {

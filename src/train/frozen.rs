@@ -276,6 +276,7 @@ impl StepData for FrozenDetector<'_> {
     fn step_loss(
         &self,
         model: &InteractionTransformerNet,
+        _step: usize,
         indices: &[usize],
         source: ActorSource,
         train_device: &Device,

@@ -29,7 +29,7 @@ use thiserror::Error;
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::dataset::FrameSelection;
-use crate::dataset::{stack, DataError, Example, ExampleBuilder};
+use crate::dataset::{stack_with, Augmentation, DataError, Example, ExampleBuilder};
 use crate::files::{self, FileError};
 use crate::inference::{TrainedModel, CONFIG_FILE};
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
@@ -291,6 +291,10 @@ fn train_whole_network(
 ) -> Result<TrainSummary, TrainError> {
     config.train.validate()?;
     config.description.model.validate()?;
+    config
+        .train
+        .augment
+        .validate(&config.description.perception.bev)?;
     if config.description.model.bev != config.description.perception.bev {
         return Err(TrainError::Mismatch(
             "the model was configured for another BEV input than the front end's".into(),
@@ -300,6 +304,8 @@ fn train_whole_network(
     let frames = config.train.frames_per_scene;
     let template = config.scene_template(frames);
     let data = FrameData {
+        augment: config.train.augment.clone(),
+        seed: config.train.seed,
         train: builder.examples(
             &template,
             config.train_seeds(),
@@ -326,11 +332,12 @@ fn train_whole_network(
 trait StepData {
     /// Examples in the training set.
     fn train_len(&self) -> usize;
-    /// The loss of the training examples `indices` under `model`, on `train_device` (the
-    /// model's, with autodiff).
+    /// The loss of step `step`'s training examples `indices` under `model`, on `train_device`
+    /// (the model's, with autodiff).
     fn step_loss(
         &self,
         model: &InteractionTransformerNet,
+        step: usize,
         indices: &[usize],
         source: ActorSource,
         train_device: &Device,
@@ -351,10 +358,13 @@ struct StepLoss {
     prediction: f32,
 }
 
-/// Whole frames for end-to-end training.
+/// Whole frames for end-to-end training, augmented per step (validation is not).
 struct FrameData {
     train: Vec<Example>,
     val: Vec<Example>,
+    augment: Augmentation,
+    /// With the step, seeds the augmentation's draws, so a resumed run draws the same.
+    seed: u64,
 }
 
 impl StepData for FrameData {
@@ -365,12 +375,19 @@ impl StepData for FrameData {
     fn step_loss(
         &self,
         model: &InteractionTransformerNet,
+        step: usize,
         indices: &[usize],
         source: ActorSource,
         train_device: &Device,
     ) -> Result<StepLoss, TrainError> {
         let examples: Vec<&Example> = indices.iter().map(|&i| &self.train[i]).collect();
-        let batch = stack(&examples, model.input_shape(), train_device)?;
+        let mut rng = rand::rngs::StdRng::seed_from_u64(
+            self.seed ^ (step as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03),
+        );
+        let bev = &model.config().bev;
+        let batch = stack_with(&examples, model.input_shape(), train_device, |x, labels| {
+            self.augment.apply(bev, x, labels, &mut rng)
+        })?;
         let loss = model.forward_train(batch.bev, &batch.labels, source)?;
         Ok(StepLoss {
             detection: scalar(&loss.detection.total),
@@ -446,7 +463,7 @@ fn train_loop(
         } else {
             ActorSource::Detections
         };
-        let loss = data.step_loss(&model, &indices, source, &train_device)?;
+        let loss = data.step_loss(&model, step, &indices, source, &train_device)?;
         let record = StepRecord {
             step,
             learning_rate: settings.learning_rate_at(step),

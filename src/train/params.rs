@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
-use crate::dataset::FrameSelection;
+use crate::dataset::{Augmentation, FrameSelection};
 use crate::model::network::ModelConfig;
 
 /// Which widths the model is built with.
@@ -94,6 +94,9 @@ pub struct TrainParams {
     pub ground_truth_actor_steps: usize,
     /// A checkpoint every this many steps (and at the end).
     pub checkpoint_every: usize,
+    /// What is done to each training example before its step ([`Augmentation`]); nothing by
+    /// default.
+    pub augment: Augmentation,
 }
 
 impl Default for TrainParams {
@@ -113,6 +116,7 @@ impl Default for TrainParams {
             scene_warmup_s: 20.0,
             ground_truth_actor_steps: 500,
             checkpoint_every: 200,
+            augment: Augmentation::default(),
         }
     }
 }

@@ -56,6 +56,7 @@ fn detection(bbox: BevBox, score: f32, future: &[[f32; 2]]) -> EvalDetection {
 
 fn truth(bbox: BevBox, num_lidar_points: u32) -> EvalActor {
     EvalActor {
+        track_id: 0,
         bbox,
         num_lidar_points,
         future: vec![None],

@@ -520,6 +520,7 @@ fn ablate_scores_every_variant_on_one_shared_detector_and_writes_the_tables() {
         scenes: 1,
         frames_per_scene: 2,
         metrics: metrics.clone(),
+        ..SplitEval::default()
     };
     let eval = AblationEval {
         interact: small(Split::TestInteract),

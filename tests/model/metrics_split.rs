@@ -32,6 +32,7 @@ fn frame(rng: &mut StdRng, index: usize) -> FrameEval {
         let speed = rng.random_range(0.0..1.5f32);
         let at = |k: usize| [x_m + speed * 0.5 * (k + 1) as f32, y_m, 0.0];
         frame.ground_truth.push(EvalActor {
+            track_id: i as u32,
             bbox,
             num_lidar_points: 10,
             future: (0..STEPS).map(|k| Some(at(k))).collect(),

@@ -136,7 +136,7 @@ netns_test!(cyclone_subscriber_receives_the_offline_predictions, domain 47, {
         assert_eq!(actors.len(), expected.actors.len(), "at {key:?}");
         for (got, want) in actors.iter().zip(&expected.actors) {
             let f = |name: &str| got[name].as_f64().unwrap();
-            assert_eq!(got["id"], want.id);
+            assert_eq!(got["track_id"], want.track_id);
             assert_eq!(got["class"], want.classification.value);
             assert_eq!(f("score"), f64::from(want.score));
             let p = &want.pose.position;
@@ -205,7 +205,7 @@ netns_test!(at_the_recorded_rate_every_sweep_is_answered_or_superseded, domain 4
         let actors = theirs["actors"].as_array().unwrap();
         assert_eq!(actors.len(), ours.actors.len());
         for (a, b) in actors.iter().zip(&ours.actors) {
-            assert_eq!(a["id"], b.id);
+            assert_eq!(a["track_id"], b.track_id);
             assert_eq!(a["x"].as_f64().unwrap(), b.pose.position.x);
             assert_eq!(a["trajectory"].as_array().unwrap().len(), b.trajectory.len());
         }

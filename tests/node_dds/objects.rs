@@ -116,7 +116,7 @@ netns_test!(objects_are_the_actors_for_autoware_frame_by_frame, domain 45, {
         assert!(!frame.actors.is_empty(), "the score threshold 0 keeps boxes");
         assert_eq!(objects.objects.len(), frame.actors.len());
         for (object, actor) in objects.objects.iter().zip(&frame.actors) {
-            assert_eq!(object.object_id, object_uuid(actor.id));
+            assert_eq!(object.object_id, object_uuid(actor.track_id));
             assert_eq!(object.existence_probability, actor.score);
             assert_eq!(object.classification.len(), 1);
             assert_eq!(object.classification[0].label, ObjectClassification::CAR);

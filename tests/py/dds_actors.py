@@ -27,7 +27,7 @@ ACTORS = "interaction_transformer_msgs/msg/PredictedActors"
 def actor(a):
     p, q = a.pose.position, a.pose.orientation
     return {
-        "id": a.id, "class": a.classification.value, "score": a.score,
+        "track_id": a.track_id, "class": a.classification.value, "score": a.score,
         "x": p.x, "y": p.y, "z": p.z, "qz": q.z, "qw": q.w,
         "length": a.length, "width": a.width, "height": a.height,
         "trajectory": [[w.time_from_start.sec, w.time_from_start.nanosec, w.x, w.y, w.yaw]

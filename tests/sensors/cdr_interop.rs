@@ -138,7 +138,7 @@ fn marker() -> Marker {
 
 fn predicted_actor(id: u32) -> PredictedActor {
     PredictedActor {
-        id,
+        track_id: id,
         classification: ActorClass {
             value: ActorClass::TRUCK,
         },

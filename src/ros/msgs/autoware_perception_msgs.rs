@@ -1,5 +1,6 @@
 //! `autoware_perception_msgs` (Autoware's `autoware_msgs` repository, 1.x): the predicted
-//! objects Autoware's planning stack consumes. Only the types `PredictedObjects` needs.
+//! and tracked objects Autoware's planning and prediction consume. Only the types
+//! `PredictedObjects` and `TrackedObjects` need.
 
 use serde::{Deserialize, Serialize};
 
@@ -108,4 +109,51 @@ pub struct PredictedObjects {
 ros_message!(
     PredictedObjects,
     "autoware_perception_msgs/msg/PredictedObjects"
+);
+
+/// `autoware_perception_msgs/msg/TrackedObjectKinematics`: a track's current state.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrackedObjectKinematics {
+    /// In the header's frame.
+    pub pose_with_covariance: PoseWithCovariance,
+    /// In the object's own frame (x forward) [m/s, rad/s].
+    pub twist_with_covariance: TwistWithCovariance,
+    /// In the object's own frame [m/s², rad/s²].
+    pub acceleration_with_covariance: AccelWithCovariance,
+    /// [`Self::UNAVAILABLE`], [`Self::SIGN_UNKNOWN`] or [`Self::AVAILABLE`].
+    pub orientation_availability: u8,
+    pub is_stationary: bool,
+}
+ros_message!(
+    TrackedObjectKinematics,
+    "autoware_perception_msgs/msg/TrackedObjectKinematics"
+);
+
+impl TrackedObjectKinematics {
+    pub const UNAVAILABLE: u8 = 0;
+    pub const SIGN_UNKNOWN: u8 = 1;
+    pub const AVAILABLE: u8 = 2;
+}
+
+/// `autoware_perception_msgs/msg/TrackedObject`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrackedObject {
+    pub object_id: Uuid,
+    /// In [0, 1].
+    pub existence_probability: f32,
+    pub classification: Vec<ObjectClassification>,
+    pub kinematics: TrackedObjectKinematics,
+    pub shape: Shape,
+}
+ros_message!(TrackedObject, "autoware_perception_msgs/msg/TrackedObject");
+
+/// `autoware_perception_msgs/msg/TrackedObjects`: every track of one frame.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrackedObjects {
+    pub header: Header,
+    pub objects: Vec<TrackedObject>,
+}
+ros_message!(
+    TrackedObjects,
+    "autoware_perception_msgs/msg/TrackedObjects"
 );

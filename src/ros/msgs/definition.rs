@@ -238,6 +238,18 @@ const DEFINITIONS: &[(&str, &str)] = &[
         "autoware_perception_msgs/msg/PredictedObjects",
         include_str!("idl/autoware_perception_msgs/msg/PredictedObjects.msg"),
     ),
+    (
+        "autoware_perception_msgs/msg/TrackedObjectKinematics",
+        include_str!("idl/autoware_perception_msgs/msg/TrackedObjectKinematics.msg"),
+    ),
+    (
+        "autoware_perception_msgs/msg/TrackedObject",
+        include_str!("idl/autoware_perception_msgs/msg/TrackedObject.msg"),
+    ),
+    (
+        "autoware_perception_msgs/msg/TrackedObjects",
+        include_str!("idl/autoware_perception_msgs/msg/TrackedObjects.msg"),
+    ),
 ];
 
 /// Every registered type name (`pkg/msg/Type`).

@@ -57,11 +57,12 @@ pub struct Waypoint {
 }
 ros_message!(Waypoint, "interaction_transformer_msgs/msg/Waypoint");
 
-/// `interaction_transformer_msgs/msg/PredictedActor`: a detection and its predicted future.
+/// `interaction_transformer_msgs/msg/PredictedActor`: a tracked detection and its predicted
+/// future.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PredictedActor {
-    /// Identifier within this frame only.
-    pub id: u32,
+    /// The actor's track, stable across frames while tracked; 0: in no track.
+    pub track_id: u32,
     pub classification: ActorClass,
     /// Confidence in [0, 1].
     pub score: f32,

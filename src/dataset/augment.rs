@@ -1,0 +1,336 @@
+//! Training-time augmentation of one BEV example, so that the same weights hold on inputs the
+//! simulator does not make: frames without a map (most stacks have none), fewer past sweeps (a
+//! node just started, a dataset of single snapshots), sparser sensors and clouds that cover only
+//! a front field of view. Each is applied to the dense `[C, H, W]` tensor the front end built
+//! and to its labels, with a probability of its own; all probabilities are 0 by default, so a
+//! recipe without an `augment:` section trains as before.
+//!
+//! The paper trains on one sensor with a map in every frame (§IV); these are ours, for the
+//! real-sensor gap (`docs/results.md`).
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::bev::VoxelizerConfig;
+use crate::config::ConfigError;
+use crate::model::labels::ActorLabel;
+
+/// `train.augment:` section: each augmentation's probability per example, and its extent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Augmentation {
+    /// The map's `road` and `lane` channels zeroed: the frame as the node builds it with no map.
+    pub map_dropout: f64,
+    /// Mirrored about `base_link`'s x axis (y → −y, yaw → −yaw, futures too). Needs a grid
+    /// symmetric in y.
+    pub lateral_flip: f64,
+    /// Only the newest k sweeps kept, k uniform in 1..max_sweeps (the older channels zeroed, as
+    /// the front end leaves sweeps it has not received).
+    pub sweep_dropout: f64,
+    /// LiDAR voxels removed at random, at a rate uniform in `[0, cell_dropout_max_rate]`: a
+    /// sensor with fewer beams, or darker paint.
+    pub cell_dropout: f64,
+    pub cell_dropout_max_rate: f64,
+    /// Only a front field of view of `fov_crop_deg` kept (KITTI-style clouds cropped to a
+    /// camera); labels centred outside it are dropped.
+    pub fov_crop: f64,
+    pub fov_crop_deg: f64,
+}
+
+impl Default for Augmentation {
+    fn default() -> Self {
+        Self {
+            map_dropout: 0.0,
+            lateral_flip: 0.0,
+            sweep_dropout: 0.0,
+            cell_dropout: 0.0,
+            cell_dropout_max_rate: 0.5,
+            fov_crop: 0.0,
+            fov_crop_deg: 90.0,
+        }
+    }
+}
+
+impl Augmentation {
+    /// Probabilities in [0, 1], extents in range, and a grid the flip maps onto itself.
+    pub fn validate(&self, bev: &VoxelizerConfig) -> Result<(), ConfigError> {
+        let bad = |what: &str| Err(ConfigError::Invalid(format!("train.augment.{what}")));
+        for (name, p) in [
+            ("map_dropout", self.map_dropout),
+            ("lateral_flip", self.lateral_flip),
+            ("sweep_dropout", self.sweep_dropout),
+            ("cell_dropout", self.cell_dropout),
+            ("fov_crop", self.fov_crop),
+        ] {
+            if !(0.0..=1.0).contains(&p) {
+                return bad(&format!(
+                    "{name} is a probability: expected 0 to 1, got {p}"
+                ));
+            }
+        }
+        if !(0.0..1.0).contains(&self.cell_dropout_max_rate) {
+            return bad("cell_dropout_max_rate must be in [0, 1)");
+        }
+        if !(self.fov_crop_deg > 0.0 && self.fov_crop_deg < 360.0) {
+            return bad("fov_crop_deg must be in (0, 360)");
+        }
+        if self.lateral_flip > 0.0 && bev.grid.y_min_m != -bev.grid.y_max_m {
+            return bad("lateral_flip needs bev.grid.y_min_m = -bev.grid.y_max_m");
+        }
+        if self.map_dropout > 0.0 && !bev.map_channels {
+            return bad("map_dropout needs bev.map_channels");
+        }
+        Ok(())
+    }
+
+    /// Whether any augmentation can fire.
+    pub fn is_active(&self) -> bool {
+        [
+            self.map_dropout,
+            self.lateral_flip,
+            self.sweep_dropout,
+            self.cell_dropout,
+            self.fov_crop,
+        ]
+        .iter()
+        .any(|&p| p > 0.0)
+    }
+
+    /// Augments one example in place: `bev` is its dense `[C, H, W]` tensor laid out as `config`
+    /// says, `labels` in `base_link`.
+    pub fn apply(
+        &self,
+        config: &VoxelizerConfig,
+        bev: &mut [f32],
+        labels: &mut Vec<ActorLabel>,
+        rng: &mut impl Rng,
+    ) {
+        let layout = Layout::of(config);
+        debug_assert_eq!(bev.len(), layout.channels * layout.cells());
+        if rng.random_bool(self.map_dropout) {
+            if let Some(road) = config.road_channel() {
+                bev[road * layout.cells()..(road + 2) * layout.cells()].fill(0.0);
+            }
+        }
+        if rng.random_bool(self.sweep_dropout) && config.max_sweeps > 1 {
+            let kept = rng.random_range(1..config.max_sweeps);
+            bev[kept * layout.z_bins * layout.cells()..layout.lidar_channels * layout.cells()]
+                .fill(0.0);
+        }
+        if rng.random_bool(self.cell_dropout) {
+            let rate = rng.random_range(0.0..=self.cell_dropout_max_rate);
+            for v in bev[..layout.lidar_channels * layout.cells()]
+                .iter_mut()
+                .filter(|v| **v != 0.0)
+            {
+                if rng.random_bool(rate) {
+                    *v = 0.0;
+                }
+            }
+        }
+        if rng.random_bool(self.fov_crop) {
+            let half_fov_rad = (self.fov_crop_deg / 2.0).to_radians() as f32;
+            let outside = |x_m: f32, y_m: f32| y_m.atan2(x_m).abs() > half_fov_rad;
+            let grid = &config.grid;
+            for r in 0..layout.rows {
+                for c in 0..layout.cols {
+                    let x_m = grid.x_min_m + (r as f32 + 0.5) * grid.resolution_m;
+                    let y_m = grid.y_min_m + (c as f32 + 0.5) * grid.resolution_m;
+                    if outside(x_m, y_m) {
+                        for channel in 0..layout.lidar_channels {
+                            bev[channel * layout.cells() + r * layout.cols + c] = 0.0;
+                        }
+                    }
+                }
+            }
+            labels.retain(|l| !outside(l.bbox.x_m, l.bbox.y_m));
+        }
+        if rng.random_bool(self.lateral_flip) {
+            for row in bev.chunks_exact_mut(layout.cols) {
+                row.reverse();
+            }
+            for label in labels.iter_mut() {
+                label.bbox.y_m = -label.bbox.y_m;
+                label.bbox.yaw_rad = -label.bbox.yaw_rad;
+                for [_, y_m, yaw_rad] in &mut label.future {
+                    *y_m = -*y_m;
+                    *yaw_rad = -*yaw_rad;
+                }
+            }
+        }
+    }
+}
+
+/// The tensor's shape in the terms the augmentations need.
+struct Layout {
+    channels: usize,
+    lidar_channels: usize,
+    z_bins: usize,
+    rows: usize,
+    cols: usize,
+}
+
+impl Layout {
+    fn of(config: &VoxelizerConfig) -> Self {
+        Self {
+            channels: config.channels(),
+            lidar_channels: config.max_sweeps * config.z_bins(),
+            z_bins: config.z_bins(),
+            rows: config.grid.rows(),
+            cols: config.grid.cols(),
+        }
+    }
+
+    fn cells(&self) -> usize {
+        self.rows * self.cols
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bev::BevGeometry;
+    use crate::boxes::BevBox;
+    use rand::SeedableRng;
+
+    /// 2 sweeps × 2 z bins + 2 map channels on a 4 × 4 grid of 1 m cells, ±2 m.
+    fn config() -> VoxelizerConfig {
+        VoxelizerConfig {
+            grid: BevGeometry {
+                x_min_m: -2.0,
+                x_max_m: 2.0,
+                y_min_m: -2.0,
+                y_max_m: 2.0,
+                resolution_m: 1.0,
+            },
+            z_min_m: 0.0,
+            z_max_m: 2.0,
+            z_bin_m: 1.0,
+            max_sweeps: 2,
+            map_channels: true,
+            default_ground_z_m: 0.0,
+        }
+    }
+
+    fn label(x_m: f32, y_m: f32, yaw_rad: f32) -> ActorLabel {
+        ActorLabel {
+            bbox: BevBox::new(x_m, y_m, 4.0, 2.0, yaw_rad),
+            future: vec![[x_m + 1.0, y_m + 0.5, yaw_rad + 0.1]],
+            future_valid: vec![true],
+        }
+    }
+
+    fn only(augmentation: impl FnOnce(&mut Augmentation)) -> Augmentation {
+        let mut a = Augmentation::default();
+        augmentation(&mut a);
+        a
+    }
+
+    fn ones() -> Vec<f32> {
+        vec![1.0; 6 * 16]
+    }
+
+    fn channel_sums(bev: &[f32]) -> Vec<f32> {
+        bev.chunks(16).map(|c| c.iter().sum()).collect()
+    }
+
+    #[test]
+    fn defaults_change_nothing() {
+        let (mut bev, mut labels) = (ones(), vec![label(1.0, 1.0, 0.3)]);
+        let a = Augmentation::default();
+        assert!(!a.is_active());
+        a.apply(
+            &config(),
+            &mut bev,
+            &mut labels,
+            &mut rand::rngs::StdRng::seed_from_u64(0),
+        );
+        assert_eq!((bev, labels), (ones(), vec![label(1.0, 1.0, 0.3)]));
+    }
+
+    #[test]
+    fn map_dropout_zeroes_only_the_map_channels() {
+        let (mut bev, mut labels) = (ones(), vec![]);
+        let a = only(|a| a.map_dropout = 1.0);
+        a.apply(
+            &config(),
+            &mut bev,
+            &mut labels,
+            &mut rand::rngs::StdRng::seed_from_u64(0),
+        );
+        assert_eq!(channel_sums(&bev), [16.0, 16.0, 16.0, 16.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn sweep_dropout_keeps_the_newest_sweep_and_the_map() {
+        let (mut bev, mut labels) = (ones(), vec![]);
+        let a = only(|a| a.sweep_dropout = 1.0);
+        a.apply(
+            &config(),
+            &mut bev,
+            &mut labels,
+            &mut rand::rngs::StdRng::seed_from_u64(0),
+        );
+        assert_eq!(channel_sums(&bev), [16.0, 16.0, 0.0, 0.0, 16.0, 16.0]);
+    }
+
+    #[test]
+    fn lateral_flip_mirrors_cells_and_labels_and_twice_is_identity() {
+        let bev: Vec<f32> = (0..6 * 16).map(|i| i as f32).collect();
+        let (mut flipped, mut labels) = (bev.clone(), vec![label(1.0, 1.5, 0.3)]);
+        let a = only(|a| a.lateral_flip = 1.0);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(0);
+        a.apply(&config(), &mut flipped, &mut labels, &mut rng);
+        // Row 0 of channel 0 held columns 0..4 (y = −2..2 m): now y = +2..−2.
+        assert_eq!(flipped[..4], [3.0, 2.0, 1.0, 0.0]);
+        let l = &labels[0];
+        assert_eq!((l.bbox.x_m, l.bbox.y_m, l.bbox.yaw_rad), (1.0, -1.5, -0.3));
+        assert_eq!(l.future[0], [2.0, -2.0, -0.4]);
+        a.apply(&config(), &mut flipped, &mut labels, &mut rng);
+        assert_eq!((flipped, labels), (bev, vec![label(1.0, 1.5, 0.3)]));
+    }
+
+    #[test]
+    fn fov_crop_clears_what_lies_behind_and_its_labels() {
+        let (mut bev, mut labels) = (ones(), vec![label(1.5, 0.0, 0.0), label(-1.5, 0.0, 0.0)]);
+        let a = only(|a| a.fov_crop = 1.0);
+        a.apply(
+            &config(),
+            &mut bev,
+            &mut labels,
+            &mut rand::rngs::StdRng::seed_from_u64(0),
+        );
+        assert_eq!(labels.len(), 1, "the label behind the ego is gone");
+        assert_eq!(labels[0].bbox.x_m, 1.5);
+        // ±45°: of the 16 cell centres (±0.5, ±1.5 m), those with x ≥ |y|: 6 of them.
+        assert_eq!(channel_sums(&bev), [6.0, 6.0, 6.0, 6.0, 16.0, 16.0]);
+    }
+
+    #[test]
+    fn cell_dropout_removes_only_lidar_values() {
+        let (mut bev, mut labels) = (ones(), vec![]);
+        let a = only(|a| {
+            a.cell_dropout = 1.0;
+            a.cell_dropout_max_rate = 0.9;
+        });
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        for _ in 0..5 {
+            a.apply(&config(), &mut bev, &mut labels, &mut rng);
+        }
+        let sums = channel_sums(&bev);
+        assert!(sums[..4].iter().sum::<f32>() < 64.0, "{sums:?}");
+        assert_eq!(sums[4..], [16.0, 16.0]);
+    }
+
+    #[test]
+    fn validation_names_the_bad_key() {
+        let bad = only(|a| a.map_dropout = 1.5);
+        let err = bad.validate(&config()).unwrap_err().to_string();
+        assert!(err.contains("train.augment.map_dropout"), "{err}");
+        let mut lopsided = config();
+        lopsided.grid.y_min_m = -3.0;
+        let flip = only(|a| a.lateral_flip = 0.5);
+        assert!(flip.validate(&lopsided).is_err());
+        assert!(flip.validate(&config()).is_ok());
+    }
+}
