@@ -7,8 +7,9 @@
 //! detections are gated by centre distance and assigned to the predictions by the
 //! Kuhn–Munkres algorithm at least total distance. A track is born tentative and confirmed
 //! after `birth_hits` matches; it coasts through misses along its prediction, and dies after
-//! `max_misses` frames or `max_coast_s` unmatched, or at once while tentative. Velocity and yaw
-//! rate are smoothed finite differences of the matched boxes.
+//! `max_misses` frames or `max_coast_s` unmatched. Tentative tracks coast too, so an actor the
+//! detector finds only every other frame keeps its id; only confirmed ones are published as
+//! tracks. Velocity and yaw rate are smoothed finite differences of the matched boxes.
 //!
 //! The paper has no tracker (its detections are per frame); this is ours, ROS-free: the
 //! pipeline runs it on every predicted frame and the evaluation scores it (CLEAR-MOT,
@@ -324,8 +325,7 @@ impl Tracker {
         let config = &self.config;
         self.tracks.retain(|t| {
             t.misses == 0
-                || (t.hits >= config.birth_hits
-                    && t.misses <= config.max_misses
+                || (t.misses <= config.max_misses
                     && (stamp_ns - t.matched_ns) as f64 * 1e-9 <= config.max_coast_s)
         });
         self.start_tracks(stamp_ns, forecasts, &observations, &mut detection_tracks);

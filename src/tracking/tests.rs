@@ -94,7 +94,7 @@ fn two_cars_side_by_side_do_not_swap() {
 }
 
 #[test]
-fn a_one_frame_false_positive_dies_and_a_confirmed_track_coasts() {
+fn a_one_frame_false_positive_is_never_confirmed_and_a_confirmed_track_coasts() {
     let mut tracker = tracker();
     let pose = ego(0.0, 0.0, 0.0);
     let first = tracker.update(
@@ -107,18 +107,19 @@ fn a_one_frame_false_positive_dies_and_a_confirmed_track_coasts() {
         "tentative at birth"
     );
     let ghost = first.detection_tracks[1].unwrap();
+    let by_id = |update: &TrackUpdate, id| update.tracks.iter().find(|t| t.track_id == id).cloned();
     let second = tracker.update(STEP_NS, &pose, &[car(&pose, 10.5, 0.0, 5.0)]);
-    assert!(
-        second.tracks.iter().all(|t| t.track_id != ghost),
-        "a tentative miss dies"
-    );
     let id = second.detection_tracks[0].unwrap();
-    assert!(second.tracks[0].confirmed);
+    assert!(by_id(&second, id).unwrap().confirmed);
+    assert!(
+        !by_id(&second, ghost).unwrap().confirmed,
+        "the ghost coasts, unconfirmed"
+    );
     // Hidden for 0.3 s: it coasts along its forecast and is found again where it drove to.
     for k in 2..5 {
         let update = tracker.update(k * STEP_NS, &pose, &[]);
-        let coasting = &update.tracks[0];
-        assert_eq!((coasting.track_id, coasting.misses), (id, k as u32 - 1));
+        let coasting = by_id(&update, id).unwrap();
+        assert_eq!(coasting.misses, k as u32 - 1);
         let expected_x = 10.0 + 5.0 * 0.1 * k as f32;
         assert!(
             (coasting.bbox.x_m - expected_x).abs() < 0.01,
@@ -127,11 +128,14 @@ fn a_one_frame_false_positive_dies_and_a_confirmed_track_coasts() {
     }
     let back = tracker.update(5 * STEP_NS, &pose, &[car(&pose, 12.5, 0.0, 5.0)]);
     assert_eq!(back.detection_tracks[0], Some(id));
+    // The ghost, unmatched since frame 0, goes after max_misses (5).
+    let later = tracker.update(6 * STEP_NS, &pose, &[car(&pose, 13.0, 0.0, 5.0)]);
+    assert!(by_id(&later, ghost).is_none());
     // Hidden for longer than max_coast_s: a new id.
-    for k in 6..13 {
+    for k in 7..14 {
         tracker.update(k * STEP_NS, &pose, &[]);
     }
-    let again = tracker.update(13 * STEP_NS, &pose, &[car(&pose, 16.5, 0.0, 5.0)]);
+    let again = tracker.update(14 * STEP_NS, &pose, &[car(&pose, 17.0, 0.0, 5.0)]);
     assert_ne!(again.detection_tracks[0], Some(id));
 }
 
@@ -140,7 +144,7 @@ fn weak_or_distant_detections_start_no_track_and_the_gate_holds() {
     let mut tracker = tracker();
     let pose = ego(0.0, 0.0, 0.0);
     let mut weak = car(&pose, 10.0, 0.0, 0.0);
-    weak.score = 0.1;
+    weak.score = 0.05;
     assert_eq!(tracker.update(0, &pose, &[weak]).detection_tracks, [None]);
     let id = tracker
         .update(STEP_NS, &pose, &[car(&pose, 10.0, 0.0, 0.0)])

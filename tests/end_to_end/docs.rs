@@ -8,6 +8,7 @@ use std::process::Command;
 
 use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::node::NodeConfig;
+use interaction_transformer::tracking::TrackerConfig;
 use interaction_transformer::train::{ModelParams, TrainParams};
 use serde_json::Value;
 
@@ -110,6 +111,11 @@ fn the_parameter_reference_lists_every_key_and_no_other() {
     keys(
         "node",
         &serde_json::to_value(NodeConfig::default()).unwrap(),
+        &mut code,
+    );
+    keys(
+        "tracker",
+        &serde_json::to_value(TrackerConfig::default()).unwrap(),
         &mut code,
     );
     keys(

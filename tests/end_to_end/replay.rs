@@ -1,7 +1,7 @@
 //! The bag-replay harness on the bundled simulator bags with the committed weights: an answer
 //! for every sweep, boxes where the ground truth is (metrics above a floor), a recorded bag
-//! that reads back with one message per frame on each output topic, and two runs that record
-//! the same bytes.
+//! that reads back with one message per frame on each output topic, vehicles that keep their
+//! track id, and two runs that record the same bytes.
 
 use crate::support;
 
@@ -11,9 +11,12 @@ use std::path::{Path, PathBuf};
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::metrics::AtRecall;
+use interaction_transformer::pipeline::object_uuid;
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::replay::harness::{self, HarnessOptions, HarnessSummary};
-use interaction_transformer::ros::msgs::autoware_perception_msgs::PredictedObjects;
+use interaction_transformer::ros::msgs::autoware_perception_msgs::{
+    PredictedObjects, TrackedObjects,
+};
 use interaction_transformer::ros::msgs::interaction_transformer_msgs::PredictedActors;
 use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 use interaction_transformer::ros::msgs::RosMessage;
@@ -79,9 +82,8 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 }
 
 /// [`outputs_digest`] of `itx replay bags/sim_test_20001 --record` with the committed weights,
-/// on the Flex CPU backend, as recorded before the node and the replay were made to share one
-/// pipeline.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x477a_53fd_a5b9_2482;
+/// on the Flex CPU backend, with the tracker's ids and `~/output/tracked_objects`.
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x67ba_d149_822a_82c2;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
@@ -136,10 +138,10 @@ fn every_sweep_is_answered_and_the_vehicles_are_found() {
     // The recorded bag: the outputs' bytes as pinned, the inputs as they were, one message per
     // frame on each output topic, stamped with the sweep it answers.
     let topics = recorded(&out);
+    let digest = outputs_digest(&topics);
     assert_eq!(
-        outputs_digest(&topics),
-        SIM_TEST_20001_OUTPUTS_DIGEST,
-        "the recorded outputs changed"
+        digest, SIM_TEST_20001_OUTPUTS_DIGEST,
+        "the recorded outputs changed: now {digest:#018x}"
     );
     let source_topics = recorded(&source);
     for (topic, messages) in &source_topics {
@@ -178,6 +180,39 @@ fn every_sweep_is_answered_and_the_vehicles_are_found() {
         actors.len()
     );
 
+    // Tracks: one TrackedObjects per frame, each object a confirmed track some frame's actors
+    // carried, and every well-seen vehicle keeps one id.
+    let tracked = &topics["/interaction_transformer/output/tracked_objects"];
+    assert_eq!(tracked.len(), actors.len());
+    let mut seen_ids = std::collections::HashSet::new();
+    let mut tracked_count = 0;
+    for ((_, actor_bytes), (_, tracked_bytes)) in actors.iter().zip(tracked) {
+        let actors: PredictedActors =
+            interaction_transformer::ros::cdr::decode(actor_bytes).unwrap();
+        seen_ids.extend(actors.actors.iter().map(|a| object_uuid(a.track_id)));
+        let tracks: TrackedObjects =
+            interaction_transformer::ros::cdr::decode(tracked_bytes).unwrap();
+        assert_eq!(tracks.header, actors.header);
+        for object in &tracks.objects {
+            assert!(
+                seen_ids.contains(&object.object_id),
+                "{:?}",
+                object.object_id
+            );
+        }
+        tracked_count += tracks.objects.len();
+    }
+    assert!(tracked_count > 0);
+    let tracking = summary.tracking.as_ref().expect("tracking scored");
+    let kept = tracking.points[0]
+        .lowest_id_kept_share
+        .expect("vehicles matched in 10 frames or more");
+    assert!(
+        kept >= 0.95,
+        "a vehicle seen in 10+ frames changed its id in {:.0} % of them\n{tracking}",
+        100.0 * (1.0 - kept)
+    );
+
     // Every 10th frame drawn.
     assert_eq!(summary.rendered.len(), sweeps.div_ceil(10) as usize);
     // Each with the ground truth of its sweep, which the bag holds after the sweep.
@@ -211,6 +246,6 @@ fn two_replays_record_the_same_bytes() {
             recorded(&out)
         })
         .collect();
-    assert_eq!(runs[0].len(), 3, "actors, objects and markers");
+    assert_eq!(runs[0].len(), 4, "actors, objects, tracked objects and markers");
     assert_eq!(runs[0], runs[1]);
 }

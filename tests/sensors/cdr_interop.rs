@@ -4,13 +4,15 @@
 
 use crate::support;
 
-use interaction_transformer::pipeline::predicted_objects;
+use interaction_transformer::boxes::{BevBox, VehicleClass};
+use interaction_transformer::pipeline::{predicted_objects, tracked_objects};
 use interaction_transformer::ros::cdr;
 use interaction_transformer::ros::msgs::{
     autoware_perception_msgs::*, builtin_interfaces::*, geometry_msgs::*, grid_map_msgs::*,
     interaction_transformer_msgs::*, nav_msgs::*, sensor_msgs::*, std_msgs::*, tf2_msgs::*,
     visualization_msgs::*, RosMessage,
 };
+use interaction_transformer::tracking::TrackedActor;
 use serde_json::{json, Value};
 
 fn header(sec: i32, frame: &str) -> Header {
@@ -505,7 +507,40 @@ fn cases() -> Vec<Case> {
             header: header(11, "base_link"),
             objects: vec![],
         }),
+        case(tracked_objects_frame().objects[0].kinematics.clone()),
+        case(tracked_objects_frame().objects[1].clone()),
+        case(tracked_objects_frame()),
     ]
+}
+
+/// Two confirmed tracks (one a stationary bus) as Autoware tracked objects, with non-zero
+/// covariances so every field carries a value; a tentative track is left out.
+fn tracked_objects_frame() -> TrackedObjects {
+    let track = |track_id, x_m, speed_mps, class, confirmed| TrackedActor {
+        track_id,
+        bbox: BevBox::new(x_m, -2.5, 4.5, 1.9, 0.3),
+        score: 0.75,
+        class,
+        velocity_mps: [speed_mps, 0.125],
+        yaw_rate_radps: -0.05,
+        hits: 4,
+        misses: 1,
+        confirmed,
+    };
+    let mut objects = tracked_objects(
+        header(12, "base_link"),
+        &[
+            track(3, 12.0, 8.5, None, true),
+            track(4, 30.0, 0.25, Some(VehicleClass::Bus), true),
+            track(9, 40.0, 1.0, None, false),
+        ],
+    );
+    assert_eq!(objects.objects.len(), 2);
+    let kinematics = &mut objects.objects[0].kinematics;
+    kinematics.pose_with_covariance.covariance = covariance();
+    kinematics.twist_with_covariance.covariance = covariance();
+    kinematics.acceleration_with_covariance.covariance = covariance();
+    objects
 }
 
 #[test]

@@ -153,6 +153,9 @@ fn rust_types_match_msg_definitions() {
     check::<PredictedObjectKinematics>(c);
     check::<PredictedObject>(c);
     check::<PredictedObjects>(c);
+    check::<TrackedObjectKinematics>(c);
+    check::<TrackedObject>(c);
+    check::<TrackedObjects>(c);
     let mut registered: Vec<_> = registered_types().collect();
     registered.sort();
     checked.sort();
