@@ -27,7 +27,7 @@
     # ~/output/objects, ~/output/tracked_objects).
     tracker:
       # Largest distance from a track's predicted centre to a detection's [m], (0, 50].
-      gate_m: 3.0
+      gate_m: 5.0
       # Matches before a track is confirmed (published in ~/output/tracked_objects), 1..100.
       birth_hits: 2
       # A confirmed track dies after this many frames without a match, 0..1000 ...

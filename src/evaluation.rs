@@ -68,7 +68,9 @@ pub struct SplitEval {
     /// Build every frame without the map (zero map channels), as a stack without one does.
     pub ignore_map: bool,
     pub metrics: EvalConfig,
-    /// How the tracks of non-interact splits are scored.
+    /// How the actors are tracked across a scene's frames, and how the tracks of non-interact
+    /// splits are scored.
+    pub tracker: TrackerConfig,
     pub tracking: TrackingConfig,
 }
 
@@ -80,6 +82,7 @@ impl Default for SplitEval {
             frames_per_scene: 10,
             ignore_map: false,
             metrics: EvalConfig::default(),
+            tracker: TrackerConfig::default(),
             tracking: TrackingConfig::default(),
         }
     }
@@ -337,7 +340,7 @@ pub fn evaluate_shared_detector(
     };
     let contiguous = !options.split.interact_only();
     let tracker =
-        Tracker::new(TrackerConfig::default()).map_err(|e| EvalError::Options(e.to_string()))?;
+        Tracker::new(options.tracker.clone()).map_err(|e| EvalError::Options(e.to_string()))?;
     let mut trackers = vec![tracker; models.len()];
     let mut tracking: Vec<Option<TrackingEvaluator>> = models
         .iter()

@@ -15,7 +15,7 @@ use interaction_transformer::evaluation::{evaluate_split, SplitEval};
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::kitti;
 use interaction_transformer::metrics::EvalRegion;
-use interaction_transformer::node::run_node;
+use interaction_transformer::node::{run_node, tracker_params};
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::player::{play_bag, PlayOptions};
@@ -186,6 +186,10 @@ enum Command {
         /// a stack without one.
         #[arg(long)]
         no_map: bool,
+        /// The node's parameter file: its `tracker` section sets the tracker (default: the
+        /// tracker's defaults, as in `params/node.yaml`).
+        #[arg(long)]
+        params: Option<PathBuf>,
         /// Where actors count: `nuscenes` (within 50 m of the ego) or `atg4d` (ahead of it,
         /// within 100 m).
         #[arg(long, default_value = "nuscenes", value_parser = parse_region)]
@@ -255,6 +259,10 @@ enum Command {
         /// With `--record`: record the input messages too.
         #[arg(long, requires = "record")]
         record_inputs: bool,
+        /// The node's parameter file: its `tracker` section sets the tracker, so the replay
+        /// tracks as that node would (default: the tracker's defaults, as in `params/node.yaml`).
+        #[arg(long, conflicts_with = "publish")]
+        params: Option<PathBuf>,
         /// Score the outputs against the bags' `/ground_truth/actors` (paper metrics).
         #[arg(long)]
         eval: bool,
@@ -682,6 +690,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             bags,
             fov_deg,
             no_map,
+            params,
             region,
             scenes,
             frames_per_scene,
@@ -689,6 +698,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             markdown,
         } => {
             let model = TrainedModel::load(&weights, &default_device())?;
+            let tracker = tracker_params(params.as_deref())?;
             let write = |path: &PathBuf, text: String| {
                 std::fs::write(path, text)
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))
@@ -696,6 +706,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             let Some(split) = split else {
                 let config = PipelineConfig {
                     ignore_map: no_map,
+                    tracker,
                     ..PipelineConfig::lidar_only(model.config().perception.clone())
                 };
                 let mut pipeline = Pipeline::new(config, Some(Box::new(model)))?;
@@ -730,6 +741,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 scenes,
                 frames_per_scene,
                 ignore_map: no_map,
+                tracker,
                 ..SplitEval::default()
             };
             options.metrics.region = region;
@@ -777,6 +789,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             max_frames,
             record,
             record_inputs,
+            params,
             eval,
             render,
             render_every,
@@ -814,7 +827,10 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 return Ok(());
             }
             let model = TrainedModel::load(&weights, &default_device())?;
-            let config = PipelineConfig::lidar_only(model.config().perception.clone());
+            let config = PipelineConfig {
+                tracker: tracker_params(params.as_deref())?,
+                ..PipelineConfig::lidar_only(model.config().perception.clone())
+            };
             let mut pipeline = Pipeline::new(config, Some(Box::new(model)))?;
             let options = HarnessOptions {
                 pointcloud_topic,

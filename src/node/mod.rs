@@ -41,7 +41,7 @@ use crate::ros::dds::{context_from_env, DdsError};
 use crate::shutdown::ShutdownSignal;
 
 pub use diagnostics::NodeCounters;
-pub use params::{CameraTransport, NodeConfig, NodeSettings};
+pub use params::{tracker_params, CameraTransport, NodeConfig, NodeSettings};
 
 use inbox::Inbox;
 use inputs::{Input, Subscriptions};

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
-use crate::ros::args::NodeArgs;
+use crate::ros::args::{NodeArgs, DEFAULT_NODE_NAME};
 use crate::tracking::TrackerConfig;
 
 /// Which image message the cameras publish.
@@ -129,10 +129,7 @@ impl NodeSettings {
         apply_overrides(&mut params, &args.param_overrides)?;
         let node: NodeConfig = params.section("node")?;
         node.validate()?;
-        let tracker: TrackerConfig = params.section("tracker")?;
-        tracker
-            .validate()
-            .map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        let tracker = tracker_section(&params)?;
         let perception = match &node.perception_params {
             Some(path) => {
                 let mut params = RosParams::from_file(path, PerceptionConfig::NODE_NAME)?;
@@ -166,6 +163,23 @@ impl NodeSettings {
     pub fn existing_weights(&self) -> Option<&Path> {
         Some(self.node.weights.as_path()).filter(|p| p.is_file())
     }
+}
+
+/// The `tracker` section of the node's parameter file `path` (what `itx replay` and `itx eval`
+/// take to track as the node does), or the defaults without a file.
+pub fn tracker_params(path: Option<&Path>) -> Result<TrackerConfig, ConfigError> {
+    match path {
+        Some(path) => tracker_section(&RosParams::from_file(path, DEFAULT_NODE_NAME)?),
+        None => Ok(TrackerConfig::default()),
+    }
+}
+
+fn tracker_section(params: &RosParams) -> Result<TrackerConfig, ConfigError> {
+    let tracker: TrackerConfig = params.section("tracker")?;
+    tracker
+        .validate()
+        .map_err(|e| ConfigError::Invalid(e.to_string()))?;
+    Ok(tracker)
 }
 
 fn apply_overrides(params: &mut RosParams, overrides: &[String]) -> Result<(), ConfigError> {

@@ -47,7 +47,7 @@ pub struct TrackerConfig {
 impl Default for TrackerConfig {
     fn default() -> Self {
         Self {
-            gate_m: 3.0,
+            gate_m: 5.0,
             birth_hits: 2,
             max_misses: 5,
             max_coast_s: 0.5,

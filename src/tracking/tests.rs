@@ -149,8 +149,8 @@ fn weak_or_distant_detections_start_no_track_and_the_gate_holds() {
     let id = tracker
         .update(STEP_NS, &pose, &[car(&pose, 10.0, 0.0, 0.0)])
         .detection_tracks[0];
-    // 4 m away in 0.1 s: outside the 3 m gate, so another actor.
-    let far = tracker.update(2 * STEP_NS, &pose, &[car(&pose, 14.0, 0.0, 0.0)]);
+    // 6 m away in 0.1 s: outside the 5 m gate, so another actor.
+    let far = tracker.update(2 * STEP_NS, &pose, &[car(&pose, 16.0, 0.0, 0.0)]);
     assert_ne!(far.detection_tracks[0], id);
 }
 

@@ -246,6 +246,10 @@ fn two_replays_record_the_same_bytes() {
             recorded(&out)
         })
         .collect();
-    assert_eq!(runs[0].len(), 4, "actors, objects, tracked objects and markers");
+    assert_eq!(
+        runs[0].len(),
+        4,
+        "actors, objects, tracked objects and markers"
+    );
     assert_eq!(runs[0], runs[1]);
 }
