@@ -31,9 +31,9 @@
       # Matches before a track is confirmed (published in ~/output/tracked_objects), 1..100.
       birth_hits: 2
       # A confirmed track dies after this many frames without a match, 0..1000 ...
-      max_misses: 5
+      max_misses: 2
       # ... or once unmatched for this long [s], [0, 60].
-      max_coast_s: 0.5
+      max_coast_s: 0.25
       # Detections below this score start no track, [0, 1] (0.1: the decoder's threshold, so
       # every published actor has one).
       min_birth_score: 0.1

@@ -49,8 +49,8 @@ impl Default for TrackerConfig {
         Self {
             gate_m: 5.0,
             birth_hits: 2,
-            max_misses: 5,
-            max_coast_s: 0.5,
+            max_misses: 2,
+            max_coast_s: 0.25,
             min_birth_score: 0.1,
             velocity_smoothing: 0.5,
             max_tracks: 256,

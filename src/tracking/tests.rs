@@ -115,8 +115,8 @@ fn a_one_frame_false_positive_is_never_confirmed_and_a_confirmed_track_coasts() 
         !by_id(&second, ghost).unwrap().confirmed,
         "the ghost coasts, unconfirmed"
     );
-    // Hidden for 0.3 s: it coasts along its forecast and is found again where it drove to.
-    for k in 2..5 {
+    // Hidden for 0.2 s: it coasts along its forecast and is found again where it drove to.
+    for k in 2..4 {
         let update = tracker.update(k * STEP_NS, &pose, &[]);
         let coasting = by_id(&update, id).unwrap();
         assert_eq!(coasting.misses, k as u32 - 1);
@@ -126,16 +126,15 @@ fn a_one_frame_false_positive_is_never_confirmed_and_a_confirmed_track_coasts() 
             "{coasting:?}"
         );
     }
-    let back = tracker.update(5 * STEP_NS, &pose, &[car(&pose, 12.5, 0.0, 5.0)]);
+    // The ghost, unmatched since frame 0, went after max_misses (2).
+    let back = tracker.update(4 * STEP_NS, &pose, &[car(&pose, 12.0, 0.0, 5.0)]);
     assert_eq!(back.detection_tracks[0], Some(id));
-    // The ghost, unmatched since frame 0, goes after max_misses (5).
-    let later = tracker.update(6 * STEP_NS, &pose, &[car(&pose, 13.0, 0.0, 5.0)]);
-    assert!(by_id(&later, ghost).is_none());
-    // Hidden for longer than max_coast_s: a new id.
-    for k in 7..14 {
+    assert!(by_id(&back, ghost).is_none());
+    // Hidden for longer than max_coast_s (0.25 s): a new id.
+    for k in 5..9 {
         tracker.update(k * STEP_NS, &pose, &[]);
     }
-    let again = tracker.update(14 * STEP_NS, &pose, &[car(&pose, 17.0, 0.0, 5.0)]);
+    let again = tracker.update(9 * STEP_NS, &pose, &[car(&pose, 14.5, 0.0, 5.0)]);
     assert_ne!(again.detection_tracks[0], Some(id));
 }
 
