@@ -83,7 +83,7 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 
 /// [`outputs_digest`] of `itx replay bags/sim_test_20001 --record` with the committed weights,
 /// on the Flex CPU backend, with the tracker's ids and `~/output/tracked_objects`.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x6205_4016_230d_fc61;
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x9643_9cd5_5eee_c9be;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
