@@ -266,6 +266,21 @@ mod tests {
     }
 
     #[test]
+    fn an_alias_bomb_is_refused_not_expanded() {
+        // "Billion laughs": ten levels of ten aliases each would expand to 10^10 strings. The
+        // YAML parser caps alias jumps at 100 per event of the document (a few kB here).
+        let mut text = String::from("a0: &a0 [lol]\n");
+        for i in 1..=10 {
+            let aliases = vec![format!("*a{}", i - 1); 10].join(", ");
+            text += &format!("a{i}: &a{i} [{aliases}]\n");
+        }
+        text += "/**:\n  ros__parameters:\n    node:\n      cameras: *a10\n";
+        let err = RosParams::from_file(write(&text).path(), "n").unwrap_err();
+        assert!(matches!(err, ConfigError::Yaml { .. }), "{err}");
+        assert!(err.to_string().contains("repetition limit"), "{err}");
+    }
+
+    #[test]
     fn malformed_files_are_errors() {
         assert!(matches!(
             PerceptionConfig::from_file(write("[1, 2]").path()),
