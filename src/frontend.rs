@@ -114,6 +114,8 @@ pub struct Frontend {
     limits: PointCloudLimits,
     newest_tf_stamp_ns: Option<i64>,
     counters: FrontendCounters,
+    /// Maps are dropped unread ([`Self::ignoring_map`]).
+    ignore_map: bool,
 }
 
 impl Frontend {
@@ -129,7 +131,21 @@ impl Frontend {
             newest_tf_stamp_ns: None,
             counters: FrontendCounters::default(),
             config,
+            ignore_map: false,
         })
+    }
+
+    /// With `ignore`, every map message is dropped unread, so every frame is built as without a
+    /// map (zero map channels): what `itx eval --no-map` measures.
+    pub fn ignoring_map(self, ignore: bool) -> Self {
+        Self {
+            ignore_map: ignore,
+            ..self
+        }
+    }
+
+    pub fn ignores_map(&self) -> bool {
+        self.ignore_map
     }
 
     pub fn config(&self) -> &PerceptionConfig {
@@ -170,6 +186,9 @@ impl Frontend {
 
     /// A new map; replaces the previous one.
     pub fn on_grid_map(&mut self, msg: &GridMap) -> Result<(), FrontendError> {
+        if self.ignore_map {
+            return Ok(());
+        }
         match MapRaster::from_grid_map(msg) {
             Ok(map) => {
                 self.map = Some(map);
@@ -238,6 +257,7 @@ impl Frontend {
                 self.on_tf(&msg, topic.ends_with("tf_static"))?;
                 Ok(None)
             }
+            GridMap::TYPE_NAME if self.ignore_map => Ok(None),
             GridMap::TYPE_NAME => {
                 let msg: GridMap = self.decode(data)?;
                 self.on_grid_map(&msg)?;

@@ -189,8 +189,9 @@ impl ExampleBuilder {
 
     /// The BEV tensor of the sample's newest sweep and every labelled actor in `base_link`.
     pub fn frame(&self, sample: &TrainingSample) -> Result<SampleFrame, DataError> {
-        let mut frontend =
-            Frontend::new(self.perception.clone()).map_err(|e| DataError::Config(e.to_string()))?;
+        let mut frontend = Frontend::new(self.perception.clone())
+            .map_err(|e| DataError::Config(e.to_string()))?
+            .ignoring_map(self.ignore_map);
         let mut tf = TfBuffer::new(TfConfig::default());
         frontend.on_tf(&sample.tf_static, true)?;
         for msg in &sample.tf {
@@ -198,9 +199,7 @@ impl ExampleBuilder {
             tf.insert_message(msg, false)
                 .map_err(|e| DataError::from(FrontendError::from(e)))?;
         }
-        if !self.ignore_map {
-            frontend.on_grid_map(&sample.map)?;
-        }
+        frontend.on_grid_map(&sample.map)?;
         let (last, earlier) = sample.sweeps.split_last().ok_or(DataError::NoSweep {
             stamp_ns: sample.stamp_ns,
         })?;

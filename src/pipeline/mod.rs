@@ -20,7 +20,6 @@ use crate::model::ActorForecast;
 use crate::ros::msgs::grid_map_msgs::GridMap;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::tf2_msgs::TFMessage;
-use crate::ros::msgs::RosMessage;
 use crate::tracking::{InvalidTrackerConfig, TrackUpdate, Tracker, TrackerConfig};
 
 pub use cameras::{CameraError, CameraMessage, CameraStore};
@@ -41,8 +40,7 @@ pub struct PipelineConfig {
     pub cameras: Vec<String>,
     /// A camera image goes to the model only if its stamp is this close to the sweep's [s].
     pub camera_tolerance_s: f64,
-    /// Map messages are dropped unread, so every frame is built as without a map (`itx eval
-    /// --no-map` measures what the map buys).
+    /// Map messages are dropped unread ([`Frontend::ignoring_map`]).
     pub ignore_map: bool,
     /// How predicted actors are joined into tracks across frames.
     pub tracker: TrackerConfig,
@@ -95,8 +93,6 @@ pub struct Pipeline {
     frontend: Frontend,
     /// Cameras, model and output frame: what answers a built frame.
     answer: Answer,
-    /// [`PipelineConfig::ignore_map`].
-    ignore_map: bool,
 }
 
 /// What turns a BEV frame into the model's answer; apart from the front end, so it can run
@@ -150,9 +146,8 @@ impl Pipeline {
             tracker: Tracker::new(config.tracker)?,
         };
         Ok(Self {
-            frontend: Frontend::new(config.perception)?,
+            frontend: Frontend::new(config.perception)?.ignoring_map(config.ignore_map),
             answer,
-            ignore_map: config.ignore_map,
         })
     }
 
@@ -162,7 +157,8 @@ impl Pipeline {
 
     /// Starts a new drive (the next bag): a fresh front end, cameras and tracks, the same model.
     pub fn restart(&mut self) -> Result<(), InvalidConfig> {
-        self.frontend = Frontend::new(self.frontend.config().clone())?;
+        self.frontend = Frontend::new(self.frontend.config().clone())?
+            .ignoring_map(self.frontend.ignores_map());
         self.answer.cameras.clear();
         self.answer.tracker.clear();
         Ok(())
@@ -179,9 +175,6 @@ impl Pipeline {
 
     /// A new map; replaces the previous one.
     pub fn on_grid_map(&mut self, msg: &GridMap) -> Result<(), FrontendError> {
-        if self.ignore_map {
-            return Ok(());
-        }
         self.frontend.on_grid_map(msg)
     }
 
@@ -211,9 +204,6 @@ impl Pipeline {
         data: &[u8],
         predict: bool,
     ) -> Result<Option<SweepOutputs<'_>>, FrontendError> {
-        if self.ignore_map && type_name == GridMap::TYPE_NAME {
-            return Ok(None);
-        }
         let frame = self.frontend.on_cdr(topic, type_name, data)?;
         Ok(frame.map(|frame| self.answer.to(frame, predict)))
     }

@@ -19,6 +19,7 @@ use interaction_transformer::ros::msgs::interaction_transformer_msgs::GroundTrut
 use interaction_transformer::ros::msgs::sensor_msgs::{PointCloud2, PointField};
 use interaction_transformer::ros::msgs::std_msgs::Header;
 use interaction_transformer::ros::msgs::tf2_msgs::TFMessage;
+use interaction_transformer::ros::msgs::RosMessage;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 
 const LIDAR_HEIGHT_M: f64 = 1.8;
@@ -326,6 +327,35 @@ fn map_channels_and_ground_height_come_from_the_grid_map() {
         channel_value(frame.tensor, road + 1, left.0, left.1),
         0.0,
         "no lane layer sent"
+    );
+}
+
+#[test]
+fn a_front_end_ignoring_maps_builds_frames_without_one() {
+    let mut frontend = Frontend::new(config()).unwrap().ignoring_map(true);
+    assert!(frontend.ignores_map());
+    frontend
+        .on_tf(&tf("base_link", "lidar", 0, &base_from_lidar()), true)
+        .unwrap();
+    feed_tf(&mut frontend, 0, 40_000_000);
+    frontend.on_grid_map(&grid_map()).unwrap();
+    // A map on the bag path is dropped before it is decoded: even a malformed one.
+    let map_bytes = cdr::encode(&grid_map()).unwrap();
+    assert!(frontend
+        .on_cdr("/map", GridMap::TYPE_NAME, &map_bytes[..7])
+        .unwrap()
+        .is_none());
+    let frame = frontend
+        .on_point_cloud(&cloud(0, &[[5.0, 0.0, 0.0]]))
+        .unwrap();
+    assert!(!frame.map_used);
+    let road = config().bev.road_channel().unwrap();
+    let cells = frame.tensor.rows * frame.tensor.cols;
+    assert!(frame.tensor.data[road * cells..].iter().all(|&v| v == 0.0));
+    let c = frontend.counters();
+    assert_eq!(
+        (c.frames_without_map, c.malformed_messages, c.map_errors),
+        (1, 0, 0)
     );
 }
 
