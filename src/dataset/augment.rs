@@ -189,26 +189,22 @@ impl Layout {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bev::voxelizer::tests::small_config;
     use crate::bev::BevGeometry;
     use crate::boxes::BevBox;
     use rand::SeedableRng;
 
-    /// 2 sweeps × 2 z bins + 2 map channels on a 4 × 4 grid of 1 m cells, ±2 m.
+    /// The voxelizer tests' 2 sweeps × 2 z bins + 2 map channels on a 4 × 4 grid of 1 m
+    /// cells, moved to ±2 m in x too so the ego sits at its centre.
     fn config() -> VoxelizerConfig {
+        let small = small_config();
         VoxelizerConfig {
             grid: BevGeometry {
                 x_min_m: -2.0,
                 x_max_m: 2.0,
-                y_min_m: -2.0,
-                y_max_m: 2.0,
-                resolution_m: 1.0,
+                ..small.grid
             },
-            z_min_m: 0.0,
-            z_max_m: 2.0,
-            z_bin_m: 1.0,
-            max_sweeps: 2,
-            map_channels: true,
-            default_ground_z_m: 0.0,
+            ..small
         }
     }
 
@@ -226,6 +222,16 @@ mod tests {
         a
     }
 
+    /// `augmentation` once on the test grid, with a fixed seed.
+    fn apply_once(augmentation: &Augmentation, bev: &mut [f32], labels: &mut Vec<ActorLabel>) {
+        augmentation.apply(
+            &config(),
+            bev,
+            labels,
+            &mut rand::rngs::StdRng::seed_from_u64(0),
+        );
+    }
+
     fn ones() -> Vec<f32> {
         vec![1.0; 6 * 16]
     }
@@ -239,12 +245,7 @@ mod tests {
         let (mut bev, mut labels) = (ones(), vec![label(1.0, 1.0, 0.3)]);
         let a = Augmentation::default();
         assert!(!a.is_active());
-        a.apply(
-            &config(),
-            &mut bev,
-            &mut labels,
-            &mut rand::rngs::StdRng::seed_from_u64(0),
-        );
+        apply_once(&a, &mut bev, &mut labels);
         assert_eq!((bev, labels), (ones(), vec![label(1.0, 1.0, 0.3)]));
     }
 
@@ -252,12 +253,7 @@ mod tests {
     fn map_dropout_zeroes_only_the_map_channels() {
         let (mut bev, mut labels) = (ones(), vec![]);
         let a = only(|a| a.map_dropout = 1.0);
-        a.apply(
-            &config(),
-            &mut bev,
-            &mut labels,
-            &mut rand::rngs::StdRng::seed_from_u64(0),
-        );
+        apply_once(&a, &mut bev, &mut labels);
         assert_eq!(channel_sums(&bev), [16.0, 16.0, 16.0, 16.0, 0.0, 0.0]);
     }
 
@@ -265,12 +261,7 @@ mod tests {
     fn sweep_dropout_keeps_the_newest_sweep_and_the_map() {
         let (mut bev, mut labels) = (ones(), vec![]);
         let a = only(|a| a.sweep_dropout = 1.0);
-        a.apply(
-            &config(),
-            &mut bev,
-            &mut labels,
-            &mut rand::rngs::StdRng::seed_from_u64(0),
-        );
+        apply_once(&a, &mut bev, &mut labels);
         assert_eq!(channel_sums(&bev), [16.0, 16.0, 0.0, 0.0, 16.0, 16.0]);
     }
 
@@ -294,12 +285,7 @@ mod tests {
     fn fov_crop_clears_what_lies_behind_and_its_labels() {
         let (mut bev, mut labels) = (ones(), vec![label(1.5, 0.0, 0.0), label(-1.5, 0.0, 0.0)]);
         let a = only(|a| a.fov_crop = 1.0);
-        a.apply(
-            &config(),
-            &mut bev,
-            &mut labels,
-            &mut rand::rngs::StdRng::seed_from_u64(0),
-        );
+        apply_once(&a, &mut bev, &mut labels);
         assert_eq!(labels.len(), 1, "the label behind the ego is gone");
         assert_eq!(labels[0].bbox.x_m, 1.5);
         // ±45°: of the 16 cell centres (±0.5, ±1.5 m), those with x ≥ |y|: 6 of them.

@@ -328,72 +328,90 @@ fn assign_by_iou(
         .collect()
 }
 
-/// [`TrackingReport::lowest_id_kept_share`] in percent, `-` without a long enough track.
-fn kept_percent(p: &TrackingReport) -> String {
-    p.lowest_id_kept_share
-        .map_or("-".into(), |s| format!("{:.1}", 100.0 * s))
-}
+/// The tracking table's columns, and [`cells`] of one operating point in them.
+const COLUMNS: [&str; 13] = [
+    "score ≥",
+    "MOTA",
+    "MOTP (IoU)",
+    "GT objects",
+    "GT tracks",
+    "misses",
+    "FP",
+    "ID switches",
+    "per 100 tracks",
+    "fragmentations",
+    "mostly tracked",
+    "mostly lost",
+    "id kept, worst track (%)",
+];
 
-impl std::fmt::Display for TrackingSummary {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(
-            f,
-            "Tracking (CLEAR-MOT at BEV IoU {}; {} sequences, {} frames)",
-            self.match_iou, self.sequences, self.frames
-        )?;
-        writeln!(
-            f,
-            "  score ≥ |  MOTA | MOTP IoU | GT objects / tracks | misses |  FP | IDSW | IDSW / 100 tracks | frag | MT (%) | ML (%) | id kept, worst (%)"
-        )?;
-        for p in &self.points {
-            writeln!(
-                f,
-                "  {:>7.2} | {:>5.3} | {:>8.3} | {:>12} / {:<5} | {:>6} | {:>3} | {:>4} | {:>17.2} | {:>4} | {:>6.1} | {:>6.1} | {:>6}",
-                p.min_score,
-                p.mota,
-                p.motp_iou,
-                p.ground_truth_objects,
-                p.ground_truth_tracks,
-                p.misses,
-                p.false_positives,
-                p.id_switches,
-                p.id_switches_per_100_tracks,
-                p.fragmentations,
-                100.0 * p.mostly_tracked_ratio,
-                100.0 * p.mostly_lost_ratio,
-                kept_percent(p)
-            )?;
-        }
-        Ok(())
-    }
+fn cells(p: &TrackingReport) -> [String; 13] {
+    [
+        format!("{:.2}", p.min_score),
+        format!("{:.3}", p.mota),
+        format!("{:.3}", p.motp_iou),
+        p.ground_truth_objects.to_string(),
+        p.ground_truth_tracks.to_string(),
+        p.misses.to_string(),
+        p.false_positives.to_string(),
+        p.id_switches.to_string(),
+        format!("{:.2}", p.id_switches_per_100_tracks),
+        p.fragmentations.to_string(),
+        format!("{:.1} %", 100.0 * p.mostly_tracked_ratio),
+        format!("{:.1} %", 100.0 * p.mostly_lost_ratio),
+        p.lowest_id_kept_share
+            .map_or("-".into(), |s| format!("{:.1}", 100.0 * s)),
+    ]
 }
 
 impl TrackingSummary {
+    fn title(&self) -> String {
+        format!(
+            "CLEAR-MOT at BEV IoU {}, {} sequences, {} frames.",
+            self.match_iou, self.sequences, self.frames
+        )
+    }
+
     /// The table as Markdown.
     pub fn to_markdown(&self) -> String {
-        let mut out = format!(
-            "CLEAR-MOT at BEV IoU {}, {} sequences, {} frames.\n\n| score ≥ | MOTA | MOTP (IoU) | GT objects | GT tracks | misses | FP | ID switches | per 100 tracks | fragmentations | mostly tracked | mostly lost | id kept, worst track (%) |\n| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
-            self.match_iou, self.sequences, self.frames
-        );
+        let row = |cells: &[&str]| format!("| {} |\n", cells.join(" | "));
+        let mut out = format!("{}\n\n", self.title());
+        out += &row(&COLUMNS);
+        out += &row(&[("---:"); COLUMNS.len()]);
         for p in &self.points {
-            out += &format!(
-                "| {:.2} | {:.3} | {:.3} | {} | {} | {} | {} | {} | {:.2} | {} | {:.1} % | {:.1} % | {} |\n",
-                p.min_score,
-                p.mota,
-                p.motp_iou,
-                p.ground_truth_objects,
-                p.ground_truth_tracks,
-                p.misses,
-                p.false_positives,
-                p.id_switches,
-                p.id_switches_per_100_tracks,
-                p.fragmentations,
-                100.0 * p.mostly_tracked_ratio,
-                100.0 * p.mostly_lost_ratio,
-                kept_percent(p)
-            );
+            let cells = cells(p);
+            out += &row(&cells.each_ref().map(String::as_str));
         }
         out
+    }
+}
+
+impl std::fmt::Display for TrackingSummary {
+    /// The same table as [`Self::to_markdown`], its columns aligned for a terminal.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let rows: Vec<[String; 13]> = self.points.iter().map(cells).collect();
+        let widths: Vec<usize> = (0..COLUMNS.len())
+            .map(|c| {
+                rows.iter()
+                    .map(|r| r[c].chars().count())
+                    .chain([COLUMNS[c].chars().count()])
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let line = |cells: &mut dyn Iterator<Item = &str>| {
+            cells
+                .zip(&widths)
+                .map(|(cell, &width)| format!("{cell:>width$}"))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        };
+        writeln!(f, "Tracking: {}", self.title())?;
+        writeln!(f, "  {}", line(&mut COLUMNS.iter().copied()))?;
+        for r in &rows {
+            writeln!(f, "  {}", line(&mut r.iter().map(String::as_str)))?;
+        }
+        Ok(())
     }
 }
 

@@ -26,7 +26,7 @@
 
 use nalgebra::{Rotation2, Vector2};
 
-use super::outputs::NOMINAL_HEIGHT_M;
+use super::outputs::{box_pose, NOMINAL_HEIGHT_M};
 use crate::ros::msgs::autoware_perception_msgs::{
     ObjectClassification, PredictedObject, PredictedObjectKinematics, PredictedObjects,
     PredictedPath, Shape, TrackedObject, TrackedObjectKinematics, TrackedObjects,
@@ -78,14 +78,7 @@ fn tracked_object(track: &TrackedActor) -> TrackedObject {
         classification: vec![classification(ActorClass::of(track.class))],
         kinematics: TrackedObjectKinematics {
             pose_with_covariance: PoseWithCovariance {
-                pose: Pose {
-                    position: Point {
-                        x: f64::from(b.x_m),
-                        y: f64::from(b.y_m),
-                        z: 0.5 * NOMINAL_HEIGHT_M,
-                    },
-                    orientation: Quaternion::from_yaw(f64::from(b.yaw_rad)),
-                },
+                pose: box_pose(&b),
                 ..Default::default()
             },
             twist_with_covariance: TwistWithCovariance {

@@ -3,6 +3,7 @@
 
 use super::markers::actor_markers;
 use super::objects::{predicted_objects, tracked_objects};
+use crate::boxes::BevBox;
 use crate::model::ActorForecast;
 use crate::ros::msgs::autoware_perception_msgs::{PredictedObjects, TrackedObjects};
 use crate::ros::msgs::builtin_interfaces::{Duration, Time};
@@ -92,17 +93,23 @@ fn predicted_actor(track_id: u32, forecast: &ActorForecast) -> PredictedActor {
         track_id,
         classification: ActorClass::of(forecast.class),
         score: forecast.score,
-        pose: Pose {
-            position: Point {
-                x: f64::from(b.x_m),
-                y: f64::from(b.y_m),
-                z: 0.5 * NOMINAL_HEIGHT_M,
-            },
-            orientation: Quaternion::from_yaw(f64::from(b.yaw_rad)),
-        },
+        pose: box_pose(&b),
         length: f64::from(b.length_m),
         width: f64::from(b.width_m),
         height: NOMINAL_HEIGHT_M,
         trajectory,
+    }
+}
+
+/// The pose of box `b` as the outputs give it: its centre at half the nominal height, a yaw
+/// quaternion.
+pub(super) fn box_pose(b: &BevBox) -> Pose {
+    Pose {
+        position: Point {
+            x: f64::from(b.x_m),
+            y: f64::from(b.y_m),
+            z: 0.5 * NOMINAL_HEIGHT_M,
+        },
+        orientation: Quaternion::from_yaw(f64::from(b.yaw_rad)),
     }
 }

@@ -267,10 +267,6 @@ impl Tracker {
         })
     }
 
-    pub fn config(&self) -> &TrackerConfig {
-        &self.config
-    }
-
     /// Forgets every track (a new drive); ids keep counting, so none is reused.
     pub fn clear(&mut self) {
         self.tracks.clear();

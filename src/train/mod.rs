@@ -29,7 +29,7 @@ use thiserror::Error;
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::dataset::FrameSelection;
-use crate::dataset::{stack_with, Augmentation, DataError, Example, ExampleBuilder};
+use crate::dataset::{stack, stack_with, Augmentation, DataError, Example, ExampleBuilder};
 use crate::files::{self, FileError};
 use crate::inference::{TrainedModel, CONFIG_FILE};
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
@@ -381,13 +381,17 @@ impl StepData for FrameData {
         train_device: &Device,
     ) -> Result<StepLoss, TrainError> {
         let examples: Vec<&Example> = indices.iter().map(|&i| &self.train[i]).collect();
-        let mut rng = rand::rngs::StdRng::seed_from_u64(
-            self.seed ^ (step as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03),
-        );
-        let bev = &model.config().bev;
-        let batch = stack_with(&examples, model.input_shape(), train_device, |x, labels| {
-            self.augment.apply(bev, x, labels, &mut rng)
-        })?;
+        let batch = if self.augment.is_active() {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(
+                self.seed ^ (step as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03),
+            );
+            let bev = &model.config().bev;
+            stack_with(&examples, model.input_shape(), train_device, |x, labels| {
+                self.augment.apply(bev, x, labels, &mut rng)
+            })?
+        } else {
+            stack(&examples, model.input_shape(), train_device)?
+        };
         let loss = model.forward_train(batch.bev, &batch.labels, source)?;
         Ok(StepLoss {
             detection: scalar(&loss.detection.total),
