@@ -351,8 +351,10 @@ impl Tracker {
                 return gate_mm;
             }
             let (p, o) = (&predictions[t], &observations[d]);
-            let distance_mm = ((o.x_m - p.x_m).hypot(o.y_m - p.y_m) * 1000.0).round() as i64;
-            if distance_mm <= gate_mm {
+            // A non-finite position (NaN would cast to 0 mm) is never within the gate.
+            let distance_m = (o.x_m - p.x_m).hypot(o.y_m - p.y_m);
+            let distance_mm = (distance_m * 1000.0).round() as i64;
+            if distance_m.is_finite() && distance_mm <= gate_mm {
                 distance_mm
             } else {
                 OUT_OF_GATE
@@ -411,7 +413,10 @@ impl Tracker {
     ) {
         let mut unmatched: Vec<usize> = (0..forecasts.len())
             .filter(|&d| {
-                detection_tracks[d].is_none() && forecasts[d].score >= self.config.min_birth_score
+                detection_tracks[d].is_none()
+                    && forecasts[d].score >= self.config.min_birth_score
+                    && observations[d].x_m.is_finite()
+                    && observations[d].y_m.is_finite()
             })
             .collect();
         unmatched.sort_by(|&a, &b| forecasts[b].score.total_cmp(&forecasts[a].score));

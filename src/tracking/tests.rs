@@ -188,3 +188,19 @@ fn invalid_parameters_are_named() {
     let err = Tracker::new(bad).unwrap_err().to_string();
     assert!(err.starts_with("tracker.gate_m = -1"), "{err}");
 }
+
+#[test]
+fn a_detection_at_nan_joins_no_track_and_starts_none() {
+    let mut tracker = tracker();
+    let pose = ego(0.0, 0.0, 0.0);
+    let id = tracker
+        .update(0, &pose, &[car(&pose, 10.0, 0.0, 0.0)])
+        .detection_tracks[0];
+    let mut broken = car(&pose, 10.0, 0.0, 0.0);
+    broken.bbox.x_m = f32::NAN;
+    let update = tracker.update(STEP_NS, &pose, &[broken]);
+    assert_eq!(update.detection_tracks, [None]);
+    assert_eq!(update.tracks.len(), 1, "the track coasts");
+    assert_eq!(Some(update.tracks[0].track_id), id);
+    assert_eq!(update.tracks[0].misses, 1);
+}
