@@ -291,6 +291,10 @@ enum Command {
         /// match [s].
         #[arg(long, default_value_t = 0.0)]
         delay: f64,
+        /// With `--publish`: the SROS2 enclave to publish as when `ROS_SECURITY_ENABLE=true`
+        /// (the node takes `--ros-args --enclave NAME`; see docs/security.md).
+        #[arg(long, requires = "publish")]
+        enclave: Option<String>,
     },
 }
 
@@ -799,6 +803,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             loop_playback,
             clock,
             delay,
+            enclave,
         } => {
             let shutdown = ShutdownSignal::install()?;
             if publish {
@@ -810,6 +815,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     loop_playback,
                     clock,
                     delay_s: delay,
+                    enclave,
                     ..PlayOptions::default()
                 };
                 let summary = play_bag(bag, &options, || shutdown.is_requested())?;

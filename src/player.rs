@@ -49,6 +49,9 @@ pub struct PlayOptions {
     pub clock_rate_hz: f64,
     /// Wait this long after creating the publishers, so subscribers can discover them [s].
     pub delay_s: f64,
+    /// The SROS2 enclave of the player's participant, used when `ROS_SECURITY_ENABLE=true`
+    /// (`ROS_SECURITY_ENCLAVE_OVERRIDE` wins, as in ROS 2; `/` when neither is given).
+    pub enclave: Option<String>,
 }
 
 impl Default for PlayOptions {
@@ -59,6 +62,7 @@ impl Default for PlayOptions {
             clock: false,
             clock_rate_hz: 40.0,
             delay_s: 0.0,
+            enclave: None,
         }
     }
 }
@@ -197,7 +201,7 @@ pub fn play_bag(
     )?;
     check_option("delay [s]", options.delay_s, options.delay_s >= 0.0, ">= 0")?;
     let reader = BagReader::open(bag)?;
-    let context = context_from_env()?;
+    let context = context_from_env(options.enclave.as_deref())?;
     let node_name = NodeName::new("/", "itx_player").map_err(|e| DdsError::create("node", e))?;
     let mut node = context
         .new_node(node_name, NodeOptions::new())

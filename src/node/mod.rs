@@ -131,7 +131,7 @@ pub fn run_node_with(
             what: "start the async runtime",
             source,
         })?;
-    let context = context_from_env()?;
+    let context = context_from_env(args.enclave.as_deref())?;
     let node_name = NodeName::new(&args.namespace, &args.node_name)
         .map_err(|e| DdsError::create(format!("node `{}`", args.fully_qualified_name()), e))?;
     let mut node = context

@@ -17,7 +17,9 @@ pub enum RosArgsError {
     Unexpected(String),
     #[error("`{0}` needs a value")]
     MissingValue(String),
-    #[error("unknown ROS argument `{0}` (expected -r, -p, --params-file or --log-level)")]
+    #[error(
+        "unknown ROS argument `{0}` (expected -r, -p, --params-file, --log-level or --enclave)"
+    )]
     UnknownFlag(String),
     #[error("remapping `{0}` is not of the form from:=to")]
     BadRemap(String),
@@ -46,6 +48,9 @@ pub struct NodeArgs {
     pub param_overrides: Vec<String>,
     /// `--log-level` as given (applied by the caller's logger).
     pub log_level: Option<String>,
+    /// `-e` / `--enclave`: the SROS2 enclave of the node's participant, used when
+    /// `ROS_SECURITY_ENABLE=true` (see [`crate::ros::security`]).
+    pub enclave: Option<String>,
 }
 
 impl Default for NodeArgs {
@@ -57,6 +62,7 @@ impl Default for NodeArgs {
             params_file: None,
             param_overrides: vec![],
             log_level: None,
+            enclave: None,
         }
     }
 }
@@ -108,6 +114,9 @@ impl NodeArgs {
                 }
                 "--log-level" => {
                     parsed.log_level = Some(args.next().ok_or(RosArgsError::MissingValue(arg))?);
+                }
+                "-e" | "--enclave" => {
+                    parsed.enclave = Some(args.next().ok_or(RosArgsError::MissingValue(arg))?);
                 }
                 _ => return Err(RosArgsError::UnknownFlag(arg)),
             }
@@ -270,7 +279,8 @@ mod tests {
             "--ros-args -r __ns:=/perception/ -r ~/input/pointcloud:=/lidar/top \
              -r /perception/interaction_transformer/input/pointcloud:=/ignored \
              -r other_node:~/input/map:=/nope -r interaction_transformer:~/input/map:=hd_map \
-             -p node.cameras:=[front] --params-file params/node.yaml --log-level debug",
+             -p node.cameras:=[front] --params-file params/node.yaml --log-level debug \
+             --enclave /perception/itx",
         )
         .unwrap();
         assert_eq!(args.namespace, "/perception");
@@ -280,6 +290,11 @@ mod tests {
         assert_eq!(args.param_overrides, vec!["node.cameras:=[front]"]);
         assert_eq!(args.params_file, Some(PathBuf::from("params/node.yaml")));
         assert_eq!(args.log_level.as_deref(), Some("debug"));
+        assert_eq!(args.enclave.as_deref(), Some("/perception/itx"));
+        assert_eq!(
+            parse("--ros-args -e /a").unwrap().enclave.as_deref(),
+            Some("/a")
+        );
         let renamed = parse("--ros-args -r __node:=itx -r ~/out:=/x").unwrap();
         assert_eq!(renamed.resolve("~/out").unwrap(), "/x");
         assert_eq!(renamed.resolve("~/in").unwrap(), "/itx/in");

@@ -6,6 +6,8 @@ use ros2_client::dds::rustdds::Topic;
 use ros2_client::{Context, ContextOptions, MessageTypeName, Name, Node, QosProfile};
 use thiserror::Error;
 
+use crate::ros::security::{SecurityError, SecuritySettings};
+
 /// The largest domain id ROS 2 supports (the DDS port formula overflows above it).
 const MAX_DOMAIN_ID: u16 = 232;
 
@@ -18,6 +20,8 @@ pub enum DdsError {
     Create { what: String, reason: String },
     #[error("`{0}` is not a ROS type name of the form pkg/msg/Type")]
     TypeName(String),
+    #[error(transparent)]
+    Security(#[from] SecurityError),
 }
 
 impl DdsError {
@@ -29,8 +33,10 @@ impl DdsError {
     }
 }
 
-/// A participant in the domain `ROS_DOMAIN_ID` names (0 when unset, as in ROS 2).
-pub fn context_from_env() -> Result<Context, DdsError> {
+/// A participant in the domain `ROS_DOMAIN_ID` names (0 when unset, as in ROS 2), secured by
+/// the SROS2 enclave the environment and `enclave` (`--enclave`) select when
+/// `ROS_SECURITY_ENABLE=true` (see [`crate::ros::security`]).
+pub fn context_from_env(enclave: Option<&str>) -> Result<Context, DdsError> {
     let domain_id = match std::env::var("ROS_DOMAIN_ID") {
         Ok(text) if !text.trim().is_empty() => text
             .trim()
@@ -40,8 +46,33 @@ pub fn context_from_env() -> Result<Context, DdsError> {
             .ok_or(DdsError::DomainId(text))?,
         _ => 0,
     };
-    Context::with_options(ContextOptions::new().domain_id(domain_id))
-        .map_err(|e| DdsError::create(format!("a participant in domain {domain_id}"), e))
+    let options = ContextOptions::new().domain_id(domain_id);
+    let what = format!("a participant in domain {domain_id}");
+    match SecuritySettings::from_env(enclave).resolve()? {
+        None => Context::with_options(options).map_err(|e| DdsError::create(what, e)),
+        #[cfg(feature = "security")]
+        Some(folder) => secured_context(options, folder),
+        #[cfg(not(feature = "security"))]
+        Some(_) => unreachable!("without the security feature no enclave is resolved"),
+    }
+}
+
+/// A participant authenticated, access-controlled and encrypted with the enclave in `folder`
+/// (SROS2 writes unencrypted private keys, so no password).
+#[cfg(feature = "security")]
+fn secured_context(
+    options: ContextOptions,
+    folder: std::path::PathBuf,
+) -> Result<Context, DdsError> {
+    let context =
+        Context::with_options(options.enable_security(&folder, String::new())).map_err(|e| {
+            SecurityError::Refused {
+                folder: folder.clone(),
+                reason: e.to_string(),
+            }
+        })?;
+    tracing::info!("DDS Security on: enclave {}", folder.display());
+    Ok(context)
 }
 
 /// `pkg/msg/Type` as the DDS type name ros2-client derives from it.

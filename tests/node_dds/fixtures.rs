@@ -137,7 +137,26 @@ pub struct Probe {
 
 impl Probe {
     pub fn new(name: &str) -> Self {
-        let context = context_from_env().expect("participant");
+        Self::with_context(name, context_from_env(None).expect("participant"))
+    }
+
+    /// A probe secured with the SROS2 enclave `enclave` of the environment's keystore.
+    pub fn in_enclave(name: &str, enclave: &str) -> Self {
+        Self::with_context(
+            name,
+            context_from_env(Some(enclave)).expect("secured participant"),
+        )
+    }
+
+    /// A probe without DDS Security whatever the environment asks for, in the environment's
+    /// domain.
+    pub fn unsecured(name: &str) -> Self {
+        let domain_id = std::env::var("ROS_DOMAIN_ID").map_or(0, |d| d.parse().unwrap());
+        let options = ros2_client::ContextOptions::new().domain_id(domain_id);
+        Self::with_context(name, Context::with_options(options).expect("participant"))
+    }
+
+    fn with_context(name: &str, context: Context) -> Self {
         let node = context
             .new_node(NodeName::new("/", name).unwrap(), NodeOptions::new())
             .expect("probe node");
