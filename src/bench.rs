@@ -59,26 +59,30 @@ pub enum BenchError {
     Invalid(String),
 }
 
-/// p50 and p99 of one stage [ms].
+/// p50, p90 and p99 of one stage [ms] (nearest rank).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Percentiles {
     pub p50_ms: f64,
+    pub p90_ms: f64,
     pub p99_ms: f64,
 }
 
 impl Percentiles {
     /// Of durations in seconds; `None` without samples.
-    pub fn of(mut samples_s: Vec<f64>) -> Option<Self> {
-        if samples_s.is_empty() {
+    pub fn of(samples_s: Vec<f64>) -> Option<Self> {
+        Self::of_ms(samples_s.into_iter().map(|s| s * 1e3).collect())
+    }
+
+    /// Of durations in milliseconds; `None` without samples.
+    pub fn of_ms(mut samples_ms: Vec<f64>) -> Option<Self> {
+        if samples_ms.is_empty() {
             return None;
         }
-        samples_s.sort_by(f64::total_cmp);
-        let at = |q: f64| {
-            let i = ((samples_s.len() - 1) as f64 * q).round() as usize;
-            samples_s[i] * 1e3
-        };
+        samples_ms.sort_by(f64::total_cmp);
+        let at = |q: f64| samples_ms[((samples_ms.len() - 1) as f64 * q).round() as usize];
         Some(Self {
             p50_ms: at(0.5),
+            p90_ms: at(0.9),
             p99_ms: at(0.99),
         })
     }

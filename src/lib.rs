@@ -15,7 +15,8 @@
 //! - offline: the simulator ([`sim`]) and its labelled frames ([`dataset`]) for training
 //!   ([`train`]), evaluation ([`evaluation`], [`metrics`]), pictures ([`render`]), the
 //!   frozen-detector ablation ([`ablation`]) and the frame benchmark ([`bench`]); the nuScenes
-//!   converter ([`nuscenes`]); the bag player ([`player`]).
+//!   converter ([`nuscenes`]); the bag player ([`player`]) and the latency probe of a running
+//!   node ([`latency`]).
 
 pub mod ablation;
 pub mod bag;
@@ -30,6 +31,7 @@ pub mod files;
 pub mod frontend;
 pub mod inference;
 pub mod kitti;
+pub mod latency;
 pub mod map;
 pub mod metrics;
 pub mod model;

@@ -14,6 +14,7 @@ use interaction_transformer::dataset::FrameSelection;
 use interaction_transformer::evaluation::{evaluate_split, SplitEval};
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::kitti;
+use interaction_transformer::latency::{self, LatencyOptions};
 use interaction_transformer::metrics::EvalRegion;
 use interaction_transformer::node::{run_node, tracker_params};
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
@@ -237,6 +238,24 @@ enum Command {
     Node {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         ros_args: Vec<String>,
+    },
+    /// Measure a running node over DDS as a subscriber sees it: pipeline latency and
+    /// processing time percentiles, frames per second, sweeps superseded (subscribes to
+    /// `~/output/actors` too, so the model runs). `scripts/latency.sh` runs it beside the node
+    /// and the player.
+    Latency {
+        /// The node's fully qualified name.
+        #[arg(long, default_value = "/perception/interaction_transformer")]
+        node: String,
+        /// Measure for this long after the first frame [s].
+        #[arg(long, default_value_t = 30.0)]
+        duration: f64,
+        /// The SROS2 enclave to subscribe as when `ROS_SECURITY_ENABLE=true`.
+        #[arg(long)]
+        enclave: Option<String>,
+        /// Write the report as JSON here too.
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
     /// Run bags through the node's pipeline (front end, model, outputs) as fast as the machine
     /// goes; or, with `--publish`, play one onto DDS like `ros2 bag play`.
@@ -786,6 +805,25 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             println!("wrote {} frames to {}", written.len(), out.display());
         }
         Command::Node { ros_args } => run_node(NodeArgs::parse(&ros_args)?)?,
+        Command::Latency {
+            node,
+            duration,
+            enclave,
+            json,
+        } => {
+            let shutdown = ShutdownSignal::install()?;
+            let options = LatencyOptions {
+                node,
+                duration_s: duration,
+                enclave,
+                ..LatencyOptions::default()
+            };
+            let report = latency::measure(&options, || shutdown.is_requested())?;
+            print!("{}", report.to_markdown());
+            if let Some(path) = json {
+                std::fs::write(&path, serde_json::to_string_pretty(&report)?)?;
+            }
+        }
         Command::Replay {
             bags,
             weights,

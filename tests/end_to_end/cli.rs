@@ -205,3 +205,37 @@ fn eval_scores_labelled_bags_by_source_and_field_of_view() {
     let output = itx(&["eval"]);
     assert!(!output.status.success());
 }
+
+/// `ROS_SECURITY_STRATEGY=Enforce` never runs unsecured: a keystore without the enclave (or a
+/// build without security) stops `itx node` and `itx replay --publish` before any participant
+/// exists, with the folder or the fix named.
+#[test]
+fn enforced_security_without_the_enclave_refuses_to_start() {
+    let keystore = tempfile::tempdir().unwrap();
+    let bag = support::synthetic_bag().to_str().unwrap().to_owned();
+    let commands: [&[&str]; 2] = [
+        &["node", "--ros-args", "--enclave", "/perception/itx"],
+        &["replay", "--publish", &bag, "--enclave", "/perception/itx"],
+    ];
+    for args in commands {
+        // `timeout`: were the check to let it through, the command must not run on.
+        let output = Command::new("timeout")
+            .arg("60")
+            .arg(env!("CARGO_BIN_EXE_itx"))
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env("ROS_SECURITY_ENABLE", "true")
+            .env("ROS_SECURITY_STRATEGY", "Enforce")
+            .env("ROS_SECURITY_KEYSTORE", keystore.path())
+            .output()
+            .expect("run itx");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(1), "{args:?}: {stderr}");
+        let expected = if cfg!(feature = "security") {
+            "no enclave `/perception/itx` in keystore"
+        } else {
+            "--features security"
+        };
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+    }
+}

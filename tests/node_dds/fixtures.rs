@@ -141,6 +141,7 @@ impl Probe {
     }
 
     /// A probe secured with the SROS2 enclave `enclave` of the environment's keystore.
+    #[cfg(feature = "security")]
     pub fn in_enclave(name: &str, enclave: &str) -> Self {
         Self::with_context(
             name,
@@ -150,6 +151,7 @@ impl Probe {
 
     /// A probe without DDS Security whatever the environment asks for, in the environment's
     /// domain.
+    #[cfg(feature = "security")]
     pub fn unsecured(name: &str) -> Self {
         let domain_id = std::env::var("ROS_DOMAIN_ID").map_or(0, |d| d.parse().unwrap());
         let options = ros2_client::ContextOptions::new().domain_id(domain_id);

@@ -11,6 +11,7 @@ mod support;
 mod faults;
 mod interop;
 mod late_join;
+mod latency;
 mod model_outputs;
 mod objects;
 mod player_to_node;

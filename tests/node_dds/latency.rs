@@ -1,0 +1,49 @@
+//! `itx latency` against a running node fed by the player: it counts the frames the node
+//! publishes and reports their latency percentiles and the node's sweep counters.
+
+use interaction_transformer::latency::{measure, LatencyOptions};
+use interaction_transformer::player::{play_bag, PlayOptions};
+
+use crate::fixtures::RunningNode;
+use crate::netns::netns_test;
+
+netns_test!(the_latency_probe_measures_every_frame_the_node_publishes, domain 54, {
+    let node = RunningNode::start(&[
+        "-r",
+        "__ns:=/perception",
+        "-r",
+        "~/input/pointcloud:=/lidar/points",
+        "-r",
+        "~/input/map:=/map",
+    ]);
+    let bag = crate::support::synthetic_bag();
+    let player = std::thread::spawn(move || {
+        let options = PlayOptions {
+            rate: 0.5,
+            delay_s: 2.0,
+            ..Default::default()
+        };
+        play_bag(bag, &options, || false).unwrap()
+    });
+    let options = LatencyOptions {
+        // The synthetic bag's 20 sweeps at half speed last 4 s; measure past its end.
+        duration_s: 6.0,
+        first_frame_timeout_s: 20.0,
+        ..LatencyOptions::default()
+    };
+    let report = measure(&options, || false).unwrap();
+    player.join().unwrap();
+    let counters = node.stop();
+    assert_eq!(counters.frames_published, 20, "{counters:?}");
+    // The probe may join a frame or two late, never invent one.
+    assert!((18..=20).contains(&report.frames), "{report:?}");
+    let latency = report.pipeline_latency.expect("latency percentiles");
+    let processing = report.processing_time.expect("processing percentiles");
+    assert!(latency.p50_ms > 0.0 && latency.p50_ms <= latency.p90_ms);
+    assert!(latency.p90_ms <= latency.p99_ms, "{report:?}");
+    assert!(processing.p50_ms <= latency.p99_ms, "{report:?}");
+    // No model, so no actors; the counters come from `/diagnostics`.
+    assert_eq!(report.actor_messages, 0);
+    assert!(report.sweeps_processed.is_some(), "{report:?}");
+    assert!(report.to_markdown().contains("`~/debug/pipeline_latency_ms`"));
+});
