@@ -30,6 +30,16 @@ pub fn repo(path: &str) -> String {
         .to_owned()
 }
 
+/// The node in `/perception`, reading the bundled bags' sweep and map topics.
+pub const SIM_REMAPS: [&str; 6] = [
+    "-r",
+    "__ns:=/perception",
+    "-r",
+    "~/input/pointcloud:=/lidar/points",
+    "-r",
+    "~/input/map:=/map",
+];
+
 /// The node, started on a thread with the compact BEV configuration and `extra` ROS arguments.
 pub struct RunningNode {
     stop: Arc<AtomicBool>,

@@ -4,18 +4,11 @@
 use interaction_transformer::latency::{measure, LatencyOptions};
 use interaction_transformer::player::{play_bag, PlayOptions};
 
-use crate::fixtures::RunningNode;
+use crate::fixtures::{RunningNode, SIM_REMAPS};
 use crate::netns::netns_test;
 
 netns_test!(the_latency_probe_measures_every_frame_the_node_publishes, domain 54, {
-    let node = RunningNode::start(&[
-        "-r",
-        "__ns:=/perception",
-        "-r",
-        "~/input/pointcloud:=/lidar/points",
-        "-r",
-        "~/input/map:=/map",
-    ]);
+    let node = RunningNode::start(&SIM_REMAPS);
     let bag = crate::support::synthetic_bag();
     let player = std::thread::spawn(move || {
         let options = PlayOptions {

@@ -11,7 +11,7 @@ use interaction_transformer::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use interaction_transformer::ros::msgs::rosgraph_msgs::Clock;
 use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 
-use crate::fixtures::{diagnostic_value, Probe, RunningNode};
+use crate::fixtures::{diagnostic_value, Probe, RunningNode, SIM_REMAPS};
 use crate::netns::netns_test;
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -27,14 +27,7 @@ netns_test!(bag_played_onto_dds_is_processed_sweep_by_sweep, domain 41, {
         .collect();
     assert_eq!(sweep_stamps.len(), 20);
 
-    let node = RunningNode::start(&[
-        "-r",
-        "__ns:=/perception",
-        "-r",
-        "~/input/pointcloud:=/lidar/points",
-        "-r",
-        "~/input/map:=/map",
-    ]);
+    let node = RunningNode::start(&SIM_REMAPS);
     let mut probe = Probe::new("probe");
     let debug = "/perception/interaction_transformer/debug";
     let processing = probe.subscribe::<Float64Stamped>(

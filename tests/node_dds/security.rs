@@ -17,7 +17,7 @@ use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 use interaction_transformer::ros::msgs::tf2_msgs::TFMessage;
 
 use crate::fixtures::{
-    base_from_lidar, cloud, map_from_base, repo, tf, Probe, Received, RunningNode,
+    base_from_lidar, cloud, map_from_base, repo, tf, Probe, Received, RunningNode, SIM_REMAPS,
 };
 use crate::netns::netns_test;
 
@@ -83,16 +83,9 @@ fn enforce_security(keystore: &Path) {
 }
 
 fn secured_node() -> RunningNode {
-    RunningNode::start(&[
-        "-r",
-        "__ns:=/perception",
-        "-r",
-        "~/input/pointcloud:=/lidar/points",
-        "-r",
-        "~/input/map:=/map",
-        "--enclave",
-        NODE,
-    ])
+    let mut args = SIM_REMAPS.to_vec();
+    args.extend(["--enclave", NODE]);
+    RunningNode::start(&args)
 }
 
 fn play(enclave: &str) -> Result<u64, String> {
