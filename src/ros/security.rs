@@ -14,6 +14,8 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 use tracing::warn;
 
+use crate::files::{self, FileError};
+
 /// The enclave of a participant that names none (`--enclave` absent), as in rcl.
 pub const DEFAULT_ENCLAVE: &str = "/";
 
@@ -129,10 +131,7 @@ impl SecuritySettings {
             };
         }
         match (self.find_enclave(), self.strategy) {
-            (Ok(folder), _) => {
-                warn_if_payloads_are_protected(&folder.join("governance.p7s"));
-                Ok(Some(folder))
-            }
+            (Ok(folder), _) => Ok(Some(folder)),
             (Err(e @ SecurityError::InvalidFile { .. }), _)
             | (Err(e), SecurityStrategy::Enforce) => Err(e),
             (Err(e), SecurityStrategy::Permissive) => {
@@ -143,7 +142,8 @@ impl SecuritySettings {
     }
 
     /// The enclave's folder, checked to hold all six files, each readable, bounded in size
-    /// and of the expected kind (PEM or S/MIME); the plugins check signatures and chains.
+    /// and of the expected kind (PEM or S/MIME), with a warning when the governance protects
+    /// payloads; the plugins check signatures and chains.
     fn find_enclave(&self) -> Result<PathBuf, SecurityError> {
         let keystore = self.keystore.as_ref().ok_or(SecurityError::NoKeystore)?;
         validate_enclave_name(&self.enclave)?;
@@ -158,7 +158,11 @@ impl SecuritySettings {
             });
         }
         for name in ENCLAVE_FILES {
-            check_file(&folder.join(name))?;
+            let path = folder.join(name);
+            let text = read_enclave_file(&path)?;
+            if name == "governance.p7s" {
+                warn_if_payloads_are_protected(&path, &text);
+            }
         }
         Ok(folder)
     }
@@ -169,8 +173,7 @@ impl SecuritySettings {
 /// `ENCRYPT`, SROS2's default): the receiver's fragment check counts the crypto header in the
 /// payload. `metadata_protection_kind` `ENCRYPT` with `data_protection_kind` `NONE` encrypts
 /// the same bytes (the whole submessage) and works, as `scripts/keystore.sh` writes it.
-fn warn_if_payloads_are_protected(governance: &Path) {
-    let text = std::fs::read_to_string(governance).unwrap_or_default();
+fn warn_if_payloads_are_protected(governance: &Path, text: &str) {
     let protected = text
         .split("<data_protection_kind>")
         .skip(1)
@@ -201,26 +204,21 @@ fn validate_enclave_name(name: &str) -> Result<(), SecurityError> {
     }
 }
 
-/// One enclave file: present, at most [`MAX_FILE_BYTES`], and PEM (`.pem`) or S/MIME (`.p7s`).
-fn check_file(path: &Path) -> Result<(), SecurityError> {
+/// One enclave file's text: present, at most [`MAX_FILE_BYTES`], and PEM (`.pem`) or S/MIME
+/// (`.p7s`).
+fn read_enclave_file(path: &Path) -> Result<String, SecurityError> {
     let invalid = |reason: String| SecurityError::InvalidFile {
         file: path.to_owned(),
         reason,
     };
-    let size = match std::fs::metadata(path) {
-        Ok(meta) => meta.len(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+    let bytes = match files::read_bytes(path, MAX_FILE_BYTES, "keystore file") {
+        Ok(bytes) => bytes,
+        Err(FileError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
             return Err(SecurityError::MissingFile(path.to_owned()))
         }
         Err(e) => return Err(invalid(e.to_string())),
     };
-    if size > MAX_FILE_BYTES {
-        return Err(invalid(format!(
-            "{size} bytes, more than the {MAX_FILE_BYTES} an enclave file may have"
-        )));
-    }
-    let text = std::fs::read(path).map_err(|e| invalid(e.to_string()))?;
-    let text = String::from_utf8_lossy(&text);
+    let text = String::from_utf8_lossy(&bytes).into_owned();
     let is_signed_document = path.extension().is_some_and(|e| e == "p7s");
     let (expected, kind) = if is_signed_document {
         ("MIME-Version", "an S/MIME signed document")
@@ -228,7 +226,7 @@ fn check_file(path: &Path) -> Result<(), SecurityError> {
         ("-----BEGIN ", "a PEM file")
     };
     if text.contains(expected) {
-        Ok(())
+        Ok(text)
     } else {
         Err(invalid(format!("not {kind}")))
     }
