@@ -7,16 +7,15 @@
 
 use std::time::{Duration, Instant};
 
-use ros2_client::{NodeName, NodeOptions, QosProfile, Subscription};
+use ros2_client::{NodeName, NodeOptions, Subscription};
 use serde::Serialize;
 
 use crate::bench::Percentiles;
 use crate::node::topics::reliable_qos;
-use crate::ros::dds::{context_from_env, create_topic, DdsError};
+use crate::ros::dds::{context_from_env, create_subscription, DdsError};
 use crate::ros::msgs::autoware_internal_debug_msgs::Float64Stamped;
 use crate::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use crate::ros::msgs::interaction_transformer_msgs::PredictedActors;
-use crate::ros::msgs::RosMessage;
 
 /// What to measure, and for how long.
 #[derive(Debug, Clone)]
@@ -101,20 +100,20 @@ pub fn measure(
         )
         .map_err(|e| DdsError::create("node `/itx_latency`", e))?;
     let base = options.node.trim_end_matches('/');
-    let pipeline: Subscription<Float64Stamped> = subscription(
+    let pipeline: Subscription<Float64Stamped> = create_subscription(
         &mut node,
         &format!("{base}/debug/pipeline_latency_ms"),
         reliable_qos(50),
     )?;
-    let processing: Subscription<Float64Stamped> = subscription(
+    let processing: Subscription<Float64Stamped> = create_subscription(
         &mut node,
         &format!("{base}/debug/processing_time_ms"),
         reliable_qos(50),
     )?;
     let actors: Subscription<PredictedActors> =
-        subscription(&mut node, &format!("{base}/output/actors"), reliable_qos(5))?;
+        create_subscription(&mut node, &format!("{base}/output/actors"), reliable_qos(5))?;
     let diagnostics: Subscription<DiagnosticArray> =
-        subscription(&mut node, "/diagnostics", reliable_qos(10))?;
+        create_subscription(&mut node, "/diagnostics", reliable_qos(10))?;
 
     let waiting_since = Instant::now();
     let mut started: Option<Instant> = None;
@@ -179,16 +178,6 @@ pub fn measure(
         sweeps_processed: window(|c| c.sweeps_received),
         sweeps_superseded: window(|c| c.sweeps_superseded),
     })
-}
-
-fn subscription<T: RosMessage + 'static>(
-    node: &mut ros2_client::Node,
-    fqn: &str,
-    qos: QosProfile,
-) -> Result<Subscription<T>, DdsError> {
-    let topic = create_topic(node, fqn, T::TYPE_NAME, &qos)?;
-    node.create_subscription(&topic, Some(qos))
-        .map_err(|e| DdsError::create(format!("subscription to `{fqn}`"), e))
 }
 
 /// The node's counters a `/diagnostics` report carries (0 where a key is missing).

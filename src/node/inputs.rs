@@ -9,7 +9,7 @@ use super::topics;
 use super::worker::StateUpdate;
 use crate::pipeline::CameraMessage;
 use crate::ros::args::NodeArgs;
-use crate::ros::dds::{create_topic, DdsError};
+use crate::ros::dds::{create_subscription, DdsError};
 use crate::ros::msgs::grid_map_msgs::GridMap;
 use crate::ros::msgs::sensor_msgs::{CameraInfo, CompressedImage, Image, PointCloud2};
 use crate::ros::msgs::tf2_msgs::TFMessage;
@@ -51,10 +51,7 @@ fn subscribe<T: RosMessage + 'static>(
     let fqn = args
         .resolve(name)
         .map_err(|e| DdsError::create(format!("subscription `{name}`"), e))?;
-    let topic = create_topic(node, &fqn, T::TYPE_NAME, &qos)?;
-    let subscription = node
-        .create_subscription::<T>(&topic, Some(qos))
-        .map_err(|e| DdsError::create(format!("subscription to `{fqn}`"), e))?;
+    let subscription = create_subscription(node, &fqn, qos)?;
     Ok((fqn, subscription))
 }
 

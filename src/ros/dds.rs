@@ -3,9 +3,10 @@
 //! Shared by the node and the bag player.
 
 use ros2_client::dds::rustdds::Topic;
-use ros2_client::{Context, ContextOptions, MessageTypeName, Name, Node, QosProfile};
+use ros2_client::{Context, ContextOptions, MessageTypeName, Name, Node, QosProfile, Subscription};
 use thiserror::Error;
 
+use crate::ros::msgs::RosMessage;
 use crate::ros::security::{SecurityError, SecuritySettings};
 
 /// The largest domain id ROS 2 supports (the DDS port formula overflows above it).
@@ -95,6 +96,17 @@ pub fn create_topic(
     let name = Name::parse(fqn).map_err(|e| DdsError::create(format!("topic `{fqn}`"), e))?;
     node.create_topic(&name, message_type_name(type_name)?, qos)
         .map_err(|e| DdsError::create(format!("topic `{fqn}`"), e))
+}
+
+/// A subscription of `T` to the topic with fully qualified ROS name `fqn`.
+pub fn create_subscription<T: RosMessage + 'static>(
+    node: &mut Node,
+    fqn: &str,
+    qos: QosProfile,
+) -> Result<Subscription<T>, DdsError> {
+    let topic = create_topic(node, fqn, T::TYPE_NAME, &qos)?;
+    node.create_subscription::<T>(&topic, Some(qos))
+        .map_err(|e| DdsError::create(format!("subscription to `{fqn}`"), e))
 }
 
 #[cfg(test)]
