@@ -3,11 +3,16 @@
 //! over `frames` runs, with the analytic FLOPs of one frame. The prediction stage runs on
 //! exactly `actors` boxes (the best decoded detections, topped up with the frame's labels and
 //! then with boxes on a ring), so its cost does not depend on how trained the weights are.
+//! The network runs as the node runs it (batch norms folded, input encoded on the host).
+//!
+//! Efficiency is a ratio, not a guess: in the same run, on the same cores and backend, a large
+//! single-precision matrix product ([`PEAK_MATMUL_SIZE`]²) measures what the machine reaches on
+//! the best-shaped work there is, and each stage's GFLOP/s is printed beside it.
 
 use std::fmt;
 use std::time::Instant;
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Distribution, Tensor};
 
 use crate::boxes::BevBox;
 use crate::config::PerceptionConfig;
@@ -17,6 +22,9 @@ use crate::model::network::{ModelConfig, NetError};
 use crate::model::prediction::{InteractionConfig, PredictorConfig, WAYPOINT_PARAMS};
 use crate::model::{try_init_seeded, Detection};
 use crate::sim::{SimConfig, TrainingSamples};
+
+/// Side of the square f32 matrices whose product measures the backend's peak.
+pub const PEAK_MATMUL_SIZE: usize = 2048;
 
 /// What to measure.
 #[derive(Debug, Clone)]
@@ -88,11 +96,13 @@ impl Percentiles {
     }
 }
 
-/// Latency per stage and per frame, and FLOPs per frame.
+/// Latency per stage and per frame, FLOPs per frame, and the backend's measured peak.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchReport {
     pub frames: usize,
     pub actors: usize,
+    /// Points of the sweeps voxelized into one frame.
+    pub points: usize,
     pub voxelize: Percentiles,
     /// Backbone, head, score threshold and NMS (the head is read to the host to decode).
     pub detect: Percentiles,
@@ -100,31 +110,86 @@ pub struct BenchReport {
     pub frame: Percentiles,
     pub detector_flops: u64,
     pub prediction_flops: u64,
+    /// Best GFLOP/s of a [`PEAK_MATMUL_SIZE`]² f32 matrix product on the same device.
+    pub peak_gflops: f64,
+}
+
+impl BenchReport {
+    /// GFLOP/s of the detector at its p50.
+    pub fn detector_gflops(&self) -> f64 {
+        self.detector_flops as f64 * 1e-6 / self.detect.p50_ms
+    }
+
+    /// GFLOP/s of the prediction stage at its p50.
+    pub fn prediction_gflops(&self) -> f64 {
+        self.prediction_flops as f64 * 1e-6 / self.prediction.p50_ms
+    }
+
+    /// Points voxelized per second [millions] at the front end's p50.
+    pub fn voxelize_mpoints_per_s(&self) -> f64 {
+        self.points as f64 * 1e-3 / self.voxelize.p50_ms
+    }
 }
 
 impl fmt::Display for BenchReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "{} frames, {} actors", self.frames, self.actors)?;
-        for (name, p) in [
-            ("voxelize", self.voxelize),
-            ("detect", self.detect),
-            ("prediction", self.prediction),
-            ("frame", self.frame),
+        let rate = |gflops: f64| {
+            format!(
+                "{gflops:6.1} GFLOP/s = {:4.1} % of peak",
+                100.0 * gflops / self.peak_gflops
+            )
+        };
+        for (name, p, rate) in [
+            (
+                "voxelize",
+                self.voxelize,
+                format!(
+                    "{:6.1} M points/s ({} points)",
+                    self.voxelize_mpoints_per_s(),
+                    self.points
+                ),
+            ),
+            ("detect", self.detect, rate(self.detector_gflops())),
+            ("prediction", self.prediction, rate(self.prediction_gflops())),
+            ("frame", self.frame, String::new()),
         ] {
             writeln!(
                 f,
-                "{name:>10}: p50 {:8.2} ms  p99 {:8.2} ms",
+                "{name:>10}: p50 {:8.2} ms  p99 {:8.2} ms  {rate}",
                 p.p50_ms, p.p99_ms
             )?;
         }
-        write!(
+        writeln!(
             f,
             "     FLOPs: detector {:.3} G + prediction {:.3} G = {:.3} G per frame",
             self.detector_flops as f64 * 1e-9,
             self.prediction_flops as f64 * 1e-9,
             (self.detector_flops + self.prediction_flops) as f64 * 1e-9
+        )?;
+        write!(
+            f,
+            "      peak: {:.1} GFLOP/s ({n} × {n} f32 matmul, same backend and cores)",
+            self.peak_gflops,
+            n = PEAK_MATMUL_SIZE
         )
     }
+}
+
+/// Best GFLOP/s of `runs` products of two `n × n` f32 matrices on `device` (after one
+/// warm-up): the most the backend's GEMM reaches on these cores.
+pub fn matmul_peak_gflops(device: &Device, n: usize, runs: usize) -> f64 {
+    let draw = || Tensor::<2>::random([n, n], Distribution::Uniform(-1.0, 1.0), device);
+    let (a, b) = (draw(), draw());
+    let mut best_s = f64::INFINITY;
+    for run in 0..=runs {
+        let started = Instant::now();
+        let _ = a.clone().matmul(b.clone()).into_data(); // waits for the device
+        if run > 0 {
+            best_s = best_s.min(started.elapsed().as_secs_f64());
+        }
+    }
+    2.0 * (n as f64).powi(3) / best_s * 1e-9
 }
 
 /// Multiply–adds of one pass per pair and per actor of the Interaction Transformer (see its
@@ -236,7 +301,8 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
             "model and front end use different BEV inputs".into(),
         ));
     }
-    let net = try_init_seeded(device, config.scene.seed, || config.model.init(device))?;
+    let net = try_init_seeded(device, config.scene.seed, || config.model.init(device))?
+        .fold_batch_norm();
     let sample = TrainingSamples::new(config.scene.clone(), false)
         .map_err(|source| DataError::sim(config.scene.seed, source))?
         .next()
@@ -248,7 +314,8 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
     let (newest, earlier) = sample.sweeps.split_last().ok_or(DataError::NoSweep {
         stamp_ns: sample.stamp_ns,
     })?;
-    let [c, h, w] = net.input_shape();
+    let [_, h, w] = net.input_shape();
+    let mut points = 0;
     let mut times: [Vec<f64>; 4] = Default::default();
     for frame in 0..=config.frames {
         // A front end primed with TF, map and the earlier sweeps; the newest sweep is timed.
@@ -265,18 +332,13 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
             frontend.on_point_cloud(sweep).map_err(DataError::from)?;
         }
         let started = Instant::now();
-        let bev = frontend
-            .on_point_cloud(newest)
-            .map_err(DataError::from)?
-            .tensor
-            .data
-            .clone();
+        let bev = frontend.on_point_cloud(newest).map_err(DataError::from)?;
         let voxelized = started.elapsed().as_secs_f64();
-        let input = Tensor::<4>::from_data(TensorData::new(bev, [1, c, h, w]), device);
-        let (output, detections) = net.detect(input)?;
+        points = bev.stats.points_in;
+        let found = net.detect_frame(bev.tensor, device)?;
         let detected = started.elapsed().as_secs_f64();
-        let boxes = actor_boxes(&detections, &labels, config.actors);
-        net.predict(output.features, &boxes)?;
+        let boxes = actor_boxes(&found.detections, &labels, config.actors);
+        net.predict(found.features, &boxes)?;
         let done = started.elapsed().as_secs_f64();
         if frame > 0 {
             let stages = [voxelized, detected - voxelized, done - detected, done];
@@ -291,11 +353,13 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
     Ok(BenchReport {
         frames: config.frames,
         actors: config.actors,
+        points,
         voxelize: timed(voxelize)?,
         detect: timed(detect)?,
         prediction: timed(prediction)?,
         frame: timed(frame)?,
         detector_flops: config.model.detector.flops([h, w]),
         prediction_flops: prediction_flops(&config.model.predictor, config.actors),
+        peak_gflops: matmul_peak_gflops(device, PEAK_MATMUL_SIZE, 5),
     })
 }

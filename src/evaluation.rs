@@ -265,7 +265,7 @@ fn shared_detector_frame(
     };
     let detector = models[0];
     let found = detector
-        .net()
+        .inference_net()
         .detect_frame(bev, detector.device())
         .map_err(model_error)?;
     models
@@ -273,7 +273,7 @@ fn shared_detector_frame(
         .map(|model| {
             let started = Instant::now();
             let actors = model
-                .net()
+                .inference_net()
                 .predict(found.features.clone(), &found.detections)
                 .map_err(model_error)?;
             let times = StageTimes {

@@ -45,6 +45,8 @@ pub enum ModelError {
 #[derive(Debug)]
 pub struct TrainedModel {
     net: InteractionTransformerNet,
+    /// `net` with its batch norms folded, for running.
+    inference: InteractionTransformerNet,
     config: ModelDescription,
     device: Device,
     folder: PathBuf,
@@ -83,6 +85,7 @@ impl TrainedModel {
             .try_load_file(&weights)
             .map_err(|e| invalid(&weights, format!("{e:?}")))?;
         Ok(Self {
+            inference: net.clone().fold_batch_norm(),
             net,
             config,
             device: device.clone(),
@@ -90,8 +93,15 @@ impl TrainedModel {
         })
     }
 
+    /// The network as trained and saved: the one to train further.
     pub fn net(&self) -> &InteractionTransformerNet {
         &self.net
+    }
+
+    /// The same network as it runs for inference (the node, replay, evaluation): batch norms
+    /// folded into their convolutions ([`InteractionTransformerNet::fold_batch_norm`]).
+    pub fn inference_net(&self) -> &InteractionTransformerNet {
+        &self.inference
     }
 
     /// The network and the BEV input the weights were trained with (`config.json`).

@@ -19,7 +19,7 @@ use crate::config::PerceptionConfig;
 use crate::frontend::{Frontend, FrontendError};
 use crate::metrics::EvalActor;
 use crate::model::labels::{FUTURE_STEPS, FUTURE_STEP_S};
-use crate::model::ActorLabel;
+use crate::model::{ActorLabel, InputFormat};
 use crate::ros::msgs::geometry_msgs::Quaternion;
 use crate::ros::msgs::interaction_transformer_msgs::GroundTruthActors;
 use crate::sim::{SimConfig, SimError, TrainingSample, TrainingSamples};
@@ -397,24 +397,24 @@ pub struct Batch {
     pub labels: Vec<Vec<ActorLabel>>,
 }
 
-/// Stacks `examples` of `[C, H, W]` = `shape` into one batch on `device`.
+/// Stacks `examples` into one batch on `device`, in the network's `input` shape and encoding.
 pub fn stack(
     examples: &[&Example],
-    shape: [usize; 3],
+    input: &InputFormat,
     device: &Device,
 ) -> Result<Batch, DataError> {
-    stack_with(examples, shape, device, |_, _| {})
+    stack_with(examples, input, device, |_, _| {})
 }
 
-/// [`stack`], with `edit` applied to each example's dense tensor and labels first (training's
-/// augmentation).
+/// [`stack`], with `edit` applied to each example's dense tensor (before the encoding) and
+/// labels first (training's augmentation).
 pub fn stack_with(
     examples: &[&Example],
-    shape: [usize; 3],
+    input: &InputFormat,
     device: &Device,
     mut edit: impl FnMut(&mut [f32], &mut Vec<ActorLabel>),
 ) -> Result<Batch, DataError> {
-    let [channels, rows, cols] = shape;
+    let [channels, rows, cols] = input.shape;
     let len = channels * rows * cols;
     if let Some(bad) = examples.iter().find(|e| e.bev.len() != len) {
         return Err(DataError::BatchShape {
@@ -432,6 +432,7 @@ pub fn stack_with(
         example.bev.extend_dense(&mut values);
         let mut example_labels = example.labels.clone();
         edit(&mut values[start..], &mut example_labels);
+        input.encode(&mut values[start..]);
         labels.push(example_labels);
     }
     Ok(Batch {

@@ -9,7 +9,7 @@
 //! [i·s, (i+1)·s) × [j·s, (j+1)·s) for output stride s when H and W are multiples of s.
 
 use burn::config::Config;
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::tensor::activation::relu;
@@ -66,6 +66,8 @@ pub struct ConvBn {
     conv: Conv2d,
     bn: BatchNorm,
     relu: bool,
+    /// The batch norm is folded into `conv` ([`ConvBn::fold_batch_norm`]) and skipped.
+    folded: bool,
 }
 
 impl ConvBnConfig {
@@ -80,6 +82,7 @@ impl ConvBnConfig {
                 .init(device),
             bn: BatchNormConfig::new(self.channels[1]).init(device),
             relu: self.relu,
+            folded: false,
         }
     }
 
@@ -92,12 +95,37 @@ impl ConvBnConfig {
 
 impl ConvBn {
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let x = self.bn.forward(self.conv.forward(x)); // [B, C_out, H/stride, W/stride]
+        let x = self.conv.forward(x); // [B, C_out, H/stride, W/stride]
+        let x = if self.folded { x } else { self.bn.forward(x) };
         if self.relu {
             relu(x)
         } else {
             x
         }
+    }
+
+    /// For inference: the batch norm's running statistics and affine folded into the
+    /// convolution, `W' = W·s` and bias `β − μ·s` with `s = γ / √(σ² + ε)` per output
+    /// channel, so a frame skips the norm's four passes over the activation. The result
+    /// computes the same function as the inference-mode original (to float rounding); it is
+    /// not for training (the norm no longer sees the activations) nor for saving.
+    pub fn fold_batch_norm(mut self) -> Self {
+        if self.folded {
+            return self;
+        }
+        let bn = &self.bn;
+        let scale = bn.gamma.val() / (bn.running_var.value() + bn.epsilon).sqrt(); // [C_out]
+        let shift = bn.beta.val() - bn.running_mean.value() * scale.clone(); // [C_out]
+        let shift = match &self.conv.bias {
+            Some(bias) => shift + bias.val() * scale.clone(),
+            None => shift,
+        };
+        let [c_out] = scale.dims();
+        let weight = self.conv.weight.val() * scale.reshape([c_out, 1, 1, 1]);
+        self.conv.weight = Param::from_tensor(weight);
+        self.conv.bias = Some(Param::from_tensor(shift));
+        self.folded = true;
+        self
     }
 }
 
@@ -155,6 +183,17 @@ impl InceptionBlockConfig {
 }
 
 impl InceptionBlock {
+    /// [`ConvBn::fold_batch_norm`] on every unit.
+    fn fold_batch_norm(self) -> Self {
+        Self {
+            reduce: self.reduce.fold_batch_norm(),
+            conv3x3: self.conv3x3.fold_batch_norm(),
+            dilated3x3: self.dilated3x3.fold_batch_norm(),
+            project: self.project.fold_batch_norm(),
+            ..self
+        }
+    }
+
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let b = self.branch_channels;
         let reduced = self.reduce.forward(x.clone()); // [B, 3b, H, W]
@@ -193,6 +232,13 @@ struct Stem {
 }
 
 impl Stem {
+    fn fold_batch_norm(self) -> Self {
+        Self {
+            mix: self.mix.fold_batch_norm(),
+            merge: self.merge.map(ConvBn::fold_batch_norm),
+        }
+    }
+
     fn forward(&self, bev: Tensor<4>) -> Tensor<4> {
         let x = self.mix.forward(bev); // [B, C_mix, H, W]
         match &self.merge {
@@ -210,6 +256,17 @@ struct BevStage {
 }
 
 impl BevStage {
+    fn fold_batch_norm(self) -> Self {
+        Self {
+            downsample: self.downsample.map(ConvBn::fold_batch_norm),
+            blocks: self
+                .blocks
+                .into_iter()
+                .map(InceptionBlock::fold_batch_norm)
+                .collect(),
+        }
+    }
+
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let mut x = match &self.downsample {
             Some(down) => down.forward(x), // [B, C_stage, H/2, W/2]
@@ -238,13 +295,37 @@ pub struct BevBackboneConfig {
     pub output_stride: usize,
     /// Channels of the output map.
     pub output_channels: usize,
-    /// Read each input value v as ln(1 + v). The voxel features are summed point weights
-    /// (§III-A): a few hundredths on a far car, tens on the road beside the sensor. Compressing
-    /// them keeps the dense near range from dominating the first layer's statistics and
-    /// gradients, while an empty voxel stays 0 and the map channels' 0/1 stay ordered. Off by
-    /// default so configs saved before it existed load as they were trained; both presets set it.
+    /// The network reads each input value v as ln(1 + v) ([`InputFormat::encode`]). The voxel
+    /// features are summed point weights (§III-A): a few hundredths on a far car, tens on the
+    /// road beside the sensor. Compressing them keeps the dense near range from dominating the
+    /// first layer's statistics and gradients, while an empty voxel stays 0 and the map
+    /// channels' 0/1 stay ordered. Off by default so configs saved before it existed load as
+    /// they were trained; both presets set it.
     #[config(default = false)]
     pub log_input: bool,
+}
+
+/// What [`BevBackbone::forward`] reads: the `[C, H, W]` shape of one frame and how the front
+/// end's values are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InputFormat {
+    pub shape: [usize; 3],
+    /// ln(1 + v) of each value ([`BevBackboneConfig::log_input`]).
+    pub log_input: bool,
+}
+
+impl InputFormat {
+    /// Turns the front end's BEV values (whole `[C, H, W]` frames) into what the network
+    /// reads, in place. Done on the host where the tensor is made, on the non-zero values
+    /// only: most voxels are empty (ln 1 = 0), and the backend's element-wise `log1p` over
+    /// the whole compact input took 18–45 ms of a frame on 2 cores, a quarter of the detector.
+    pub fn encode(&self, values: &mut [f32]) {
+        if self.log_input {
+            for v in values.iter_mut().filter(|v| **v != 0.0) {
+                *v = v.ln_1p();
+            }
+        }
+    }
 }
 
 /// The BEV stream: stem, stages, FPN fusion at the output stride.
@@ -257,10 +338,17 @@ pub struct BevBackbone {
     smooth: ConvBn,
     /// Index of the first stage that is fused.
     first_fused: usize,
-    log_input: bool,
 }
 
 impl BevBackboneConfig {
+    /// The input of one `rows × cols` frame.
+    pub fn input_format(&self, rows: usize, cols: usize) -> InputFormat {
+        InputFormat {
+            shape: [self.input_channels, rows, cols],
+            log_input: self.log_input,
+        }
+    }
+
     /// Stride of stage `i`.
     pub fn stage_stride(&self, i: usize) -> usize {
         self.stem_stride << i
@@ -349,7 +437,6 @@ impl BevBackboneConfig {
             laterals,
             smooth: self.smooth().init(device),
             first_fused,
-            log_input: self.log_input,
         }
     }
 
@@ -384,9 +471,9 @@ impl BevBackboneConfig {
 }
 
 impl BevBackbone {
-    /// `bev`: `[B, C, H, W]` → features `[B, output_channels, H/s, W/s]`.
+    /// `bev`: `[B, C, H, W]`, encoded by [`InputFormat::encode`] → features
+    /// `[B, output_channels, H/s, W/s]`.
     pub fn forward(&self, bev: Tensor<4>) -> Tensor<4> {
-        let bev = if self.log_input { bev.log1p() } else { bev };
         let mut x = self.stem.forward(bev); // [B, C_stem, H/stem_stride, W/stem_stride]
         let mut fused = Vec::with_capacity(self.laterals.len());
         for (i, stage) in self.stages.iter().enumerate() {
@@ -398,11 +485,26 @@ impl BevBackbone {
         let top = fpn_top_down(fused, &self.laterals); // [B, C_out, H/s, W/s]
         self.smooth.forward(top) // [B, C_out, H/s, W/s]
     }
+
+    /// [`ConvBn::fold_batch_norm`] on every unit of the stream.
+    pub fn fold_batch_norm(self) -> Self {
+        Self {
+            stem: self.stem.fold_batch_norm(),
+            stages: self
+                .stages
+                .into_iter()
+                .map(BevStage::fold_batch_norm)
+                .collect(),
+            smooth: self.smooth.fold_batch_norm(),
+            ..self
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use burn::module::RunningState;
 
     #[test]
     fn flops_of_one_conv_by_hand() {
@@ -419,25 +521,45 @@ mod tests {
     }
 
     #[test]
-    fn log_input_reads_each_value_as_ln_1_plus_v() {
+    fn encoding_takes_ln_1_plus_v_of_each_value_under_log_input() {
+        let values = [0.0, 0.02, 1.0, 37.5, 0.0];
+        let config = BevBackboneConfig::new(5, 4, 2, vec![4, 8], vec![1, 1], 4, 4);
+        let format = config.input_format(1, 1);
+        assert_eq!(format.shape, [5, 1, 1]);
+        let mut plain = values;
+        format.encode(&mut plain);
+        assert_eq!(plain, values);
+        let mut compressed = values;
+        config.with_log_input(true).input_format(1, 1).encode(&mut compressed);
+        assert_eq!(compressed, values.map(f32::ln_1p));
+    }
+
+    #[test]
+    fn folded_batch_norm_computes_what_conv_then_norm_does() {
         use burn::tensor::{Distribution, Tolerance};
         let device = Device::default();
-        let config = BevBackboneConfig::new(3, 4, 2, vec![4, 8], vec![1, 1], 4, 4);
-        // Some draws leave this 4-channel network's output constant (every ReLU dead on
-        // these inputs), which would make both checks below vacuous; seed 3 does not, and the
-        // last assertion would catch one that did.
-        let plain = super::super::init_seeded(&device, 3, || config.init(&device));
-        let mut compressing = plain.clone();
-        compressing.log_input = true;
-        let counts = Tensor::<4>::random([1, 3, 16, 16], Distribution::Uniform(0.0, 40.0), &device);
-        let expected = plain.forward(counts.clone().log1p());
-        let got = compressing.forward(counts.clone());
-        got.into_data()
+        let mut unit = ConvBnConfig::new([3, 5], 3).with_stride(2).init(&device);
+        // Statistics and affine far from the identity, as after training.
+        let draw = |low: f64, high: f64| {
+            Tensor::<1>::random([5], Distribution::Uniform(low, high), &device)
+        };
+        unit.bn.gamma = Param::from_tensor(draw(-2.0, 2.0));
+        unit.bn.beta = Param::from_tensor(draw(-1.0, 1.0));
+        unit.bn.running_mean = RunningState::new(draw(-3.0, 3.0));
+        unit.bn.running_var = RunningState::new(draw(0.1, 4.0));
+        let x = Tensor::<4>::random([2, 3, 9, 8], Distribution::Uniform(-1.0, 1.0), &device);
+        let expected = unit.forward(x.clone());
+        let folded = unit.fold_batch_norm();
+        assert!(folded.folded && folded.conv.bias.is_some());
+        folded
+            .forward(x.clone())
+            .into_data()
+            .assert_approx_eq::<f32>(&expected.clone().into_data(), Tolerance::default());
+        // Folding twice is folding once.
+        folded
+            .fold_batch_norm()
+            .forward(x)
+            .into_data()
             .assert_approx_eq::<f32>(&expected.into_data(), Tolerance::default());
-        // Not a no-op: the raw counts give another output.
-        let change = (plain.forward(counts.clone()) - compressing.forward(counts))
-            .abs()
-            .max();
-        assert!(change.into_scalar::<f32>() > 1e-3);
     }
 }

@@ -28,6 +28,7 @@ use std::sync::Mutex;
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Device, Tensor};
 
+pub use bev_backbone::InputFormat;
 pub use config::{DetectorConfig, DetectorConfigError};
 pub use continuous_fusion::{CameraView, FusionError, FusionGeometry, FusionSample, FusionTensors};
 pub use description::ModelDescription;
@@ -166,6 +167,15 @@ impl Detector {
         };
         let head = self.head.forward(features.clone()); // [B, 8, H/s, W/s]
         DetectorOutput { features, head }
+    }
+
+    /// For inference: [`BevBackbone::fold_batch_norm`]. The image stream's own norms are
+    /// left as they are.
+    pub fn fold_batch_norm(self) -> Self {
+        Self {
+            bev: self.bev.fold_batch_norm(),
+            ..self
+        }
     }
 
     /// The detector with its ResNet-18 taken from a torchvision safetensors file (a no-op

@@ -30,7 +30,7 @@ use super::prediction::{
 };
 use super::{
     decode_detections, ActorLabel, Detection, DetectionTargets, Detector, DetectorConfig,
-    DetectorConfigError, DetectorOutput,
+    DetectorConfigError, DetectorOutput, InputFormat,
 };
 use crate::bev::{BevTensor, VoxelizerConfig};
 use crate::model::labels::FUTURE_STEP_S;
@@ -237,8 +237,26 @@ impl InteractionTransformerNet {
 
     /// [C, H, W] of the BEV input.
     pub fn input_shape(&self) -> [usize; 3] {
+        self.input_format().shape
+    }
+
+    /// Shape and encoding of the BEV input: every tensor given to [`Self::forward_train`] and
+    /// [`Self::detect`] holds front-end values passed through [`InputFormat::encode`].
+    pub fn input_format(&self) -> InputFormat {
         let grid = &self.config.bev.grid;
-        [self.config.bev.channels(), grid.rows(), grid.cols()]
+        self.config
+            .detector
+            .bev
+            .input_format(grid.rows(), grid.cols())
+    }
+
+    /// The network for inference only: [`Detector::fold_batch_norm`]. Not for training or
+    /// saving.
+    pub fn fold_batch_norm(self) -> Self {
+        Self {
+            detector: self.detector.fold_batch_norm(),
+            ..self
+        }
     }
 
     fn check_input(&self, bev: &Tensor<4>) -> Result<(), NetError> {
@@ -253,7 +271,7 @@ impl InteractionTransformerNet {
         Ok(())
     }
 
-    /// L_total of a batch: `bev` `[B, C, H, W]` and its labels (one list per sample, in
+    /// L_total of a batch: `bev` `[B, C, H, W]` (encoded: [`Self::input_format`]) and its labels (one list per sample, in
     /// `base_link`), with the prediction stage run on `source`'s boxes.
     pub fn forward_train(
         &self,
@@ -415,7 +433,8 @@ impl InteractionTransformerNet {
         kept
     }
 
-    /// The detector's output and decoded detections for `bev` `[B, C, H, W]`.
+    /// The detector's output and decoded detections for `bev` `[B, C, H, W]` (encoded:
+    /// [`Self::input_format`]).
     pub fn detect(&self, bev: Tensor<4>) -> Result<(DetectorOutput, Vec<Detection>), NetError> {
         self.check_input(&bev)?;
         let output = self.detector.forward(bev, None);
@@ -498,11 +517,10 @@ impl InteractionTransformerNet {
             });
         }
         let started = Instant::now();
+        let mut values = frame.data.clone();
+        self.input_format().encode(&mut values);
         let bev = Tensor::<4>::from_data(
-            TensorData::new(
-                frame.data.clone(),
-                [1, frame.channels, frame.rows, frame.cols],
-            ),
+            TensorData::new(values, [1, frame.channels, frame.rows, frame.cols]),
             device,
         );
         self.check_input(&bev)?;

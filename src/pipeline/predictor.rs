@@ -45,7 +45,7 @@ impl ActorPredictor for TrainedModel {
         frame: &BevFrame<'_>,
         _cameras: &[CameraSnapshot<'_>],
     ) -> Result<Vec<ActorForecast>, PredictError> {
-        self.net()
+        self.inference_net()
             .infer(frame.tensor, self.device())
             .map(|inference| inference.actors)
             .map_err(|e| PredictError {

@@ -207,7 +207,7 @@ impl<'a> FrozenDetector<'a> {
         let mut cached = Vec::with_capacity(examples.len());
         let refs: Vec<&Example> = examples.iter().collect();
         for chunk in refs.chunks(self.settings.batch_size) {
-            let batch = stack(chunk, net.input_shape(), self.base.device())?;
+            let batch = stack(chunk, &net.input_format(), self.base.device())?;
             let (output, detections) = net.detect(batch.bev)?;
             let features: Vec<f32> = output
                 .features

@@ -46,7 +46,7 @@ pub fn validate(
     let (mut labels, mut detections, mut matched) = (0usize, 0usize, 0usize);
     let refs: Vec<&Example> = examples.iter().collect();
     for chunk in refs.chunks(batch_size.max(1)) {
-        let batch = stack(chunk, model.input_shape(), device)?;
+        let batch = stack(chunk, &model.input_format(), device)?;
         let loss =
             model.forward_train(batch.bev.clone(), &batch.labels, ActorSource::GroundTruth)?;
         detection_loss += loss.detection.total.into_scalar::<f32>();

@@ -66,7 +66,7 @@ fn example() -> Example {
 /// Feature map and head of `net` on `example`, as raw bits.
 fn detector_bits(net: &InteractionTransformerNet, example: &Example) -> Vec<u32> {
     let device = Device::flex();
-    let batch = stack(&[example], net.input_shape(), &device).unwrap();
+    let batch = stack(&[example], &net.input_format(), &device).unwrap();
     let (output, _) = net.detect(batch.bev).unwrap();
     let mut bits = Vec::new();
     for t in [output.features, output.head] {
@@ -112,7 +112,7 @@ fn a_frozen_detector_stays_bit_identical_through_end_to_end_steps() {
             net = net.freeze_detector();
         }
         let mut optimizer = AdamConfig::new().init();
-        let batch = stack(&[&example], net.input_shape(), &train_device).unwrap();
+        let batch = stack(&[&example], &net.input_format(), &train_device).unwrap();
         let mut losses = Vec::new();
         for _ in 0..3 {
             let loss = net
@@ -222,7 +222,7 @@ fn fine_tuning_starts_from_the_base_prediction_stage_under_the_new_loss_and_keep
         .examples(&config.scene_template(1), seeds, 1, FrameSelection::All)
         .unwrap();
     let refs: Vec<&Example> = frames.iter().collect();
-    let batch = stack(&refs, base.net().input_shape(), &Device::flex()).unwrap();
+    let batch = stack(&refs, &base.net().input_format(), &Device::flex()).unwrap();
     let loss_of = |net: InteractionTransformerNet| {
         net.forward_train(batch.bev.clone(), &batch.labels, ActorSource::GroundTruth)
             .unwrap()

@@ -178,7 +178,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
     let config = tiny_model(tiny_perception().bev);
     let mut model = try_init_seeded(&device, 1, || config.init(&device)).unwrap();
     let refs: Vec<&Example> = examples.iter().collect();
-    let batch = stack(&refs, model.input_shape(), &device).unwrap();
+    let batch = stack(&refs, &model.input_format(), &device).unwrap();
     let mut optimizer = AdamConfig::new().init();
     let (mut losses, started) = (Vec::new(), Instant::now());
     for step in 0..150 {
@@ -432,7 +432,7 @@ fn detections_and_missed_labels_stay_within_the_actor_limit() {
     let config = tiny_model(tiny_perception().bev).with_max_actors_per_sample(limit);
     let model = try_init_seeded(&device, 3, || config.init(&device)).unwrap();
     let refs: Vec<&Example> = examples.iter().collect();
-    let mut batch = stack(&refs, model.input_shape(), &device).unwrap();
+    let mut batch = stack(&refs, &model.input_format(), &device).unwrap();
     // More labels than the limit in the first sample: the labels themselves are capped too.
     let extra = batch.labels[0].clone();
     batch.labels[0].extend(extra.iter().cloned().cycle().take(limit + 1));
