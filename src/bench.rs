@@ -5,9 +5,9 @@
 //! then with boxes on a ring), so its cost does not depend on how trained the weights are.
 //! The network runs as the node runs it (batch norms folded, input encoded on the host).
 //!
-//! Efficiency is a ratio, not a guess: in the same run, on the same cores and backend, a large
-//! single-precision matrix product ([`PEAK_MATMUL_SIZE`]²) measures what the machine reaches on
-//! the best-shaped work there is, and each stage's GFLOP/s is printed beside it.
+//! Efficiency is a ratio, not a guess: after each timed frame, on the same cores and backend, a
+//! large single-precision matrix product ([`PEAK_MATMUL_SIZE`]²) measures what the machine
+//! reaches on the best-shaped work there is, and each stage's GFLOP/s is printed beside it.
 
 use std::fmt;
 use std::time::Instant;
@@ -110,7 +110,9 @@ pub struct BenchReport {
     pub frame: Percentiles,
     pub detector_flops: u64,
     pub prediction_flops: u64,
-    /// Best GFLOP/s of a [`PEAK_MATMUL_SIZE`]² f32 matrix product on the same device.
+    /// GFLOP/s of a [`PEAK_MATMUL_SIZE`]² f32 matrix product on the same device, one after
+    /// each timed frame, p50: the peak under the conditions the frames ran in (a shared
+    /// machine's speed drifts by tens of percent within a minute).
     pub peak_gflops: f64,
 }
 
@@ -169,27 +171,42 @@ impl fmt::Display for BenchReport {
         )?;
         write!(
             f,
-            "      peak: {:.1} GFLOP/s ({n} × {n} f32 matmul, same backend and cores)",
+            "      peak: {:.1} GFLOP/s ({n} × {n} f32 matmul after each frame, p50; same backend and cores)",
             self.peak_gflops,
             n = PEAK_MATMUL_SIZE
         )
     }
 }
 
-/// Best GFLOP/s of `runs` products of two `n × n` f32 matrices on `device` (after one
-/// warm-up): the most the backend's GEMM reaches on these cores.
-pub fn matmul_peak_gflops(device: &Device, n: usize, runs: usize) -> f64 {
-    let draw = || Tensor::<2>::random([n, n], Distribution::Uniform(-1.0, 1.0), device);
-    let (a, b) = (draw(), draw());
-    let mut best_s = f64::INFINITY;
-    for run in 0..=runs {
-        let started = Instant::now();
-        let _ = a.clone().matmul(b.clone()).into_data(); // waits for the device
-        if run > 0 {
-            best_s = best_s.min(started.elapsed().as_secs_f64());
+/// The middle value (upper middle of an even count); NaN without values.
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Two random `n × n` f32 matrices on a device, whose product measures the backend's peak.
+struct PeakProbe {
+    a: Tensor<2>,
+    b: Tensor<2>,
+    n: usize,
+}
+
+impl PeakProbe {
+    fn new(device: &Device, n: usize) -> Self {
+        let draw = || Tensor::<2>::random([n, n], Distribution::Uniform(-1.0, 1.0), device);
+        Self {
+            a: draw(),
+            b: draw(),
+            n,
         }
     }
-    2.0 * (n as f64).powi(3) / best_s * 1e-9
+
+    /// GFLOP/s of one product.
+    fn gflops(&self) -> f64 {
+        let started = Instant::now();
+        let _ = self.a.clone().matmul(self.b.clone()).into_data(); // waits for the device
+        2.0 * (self.n as f64).powi(3) / started.elapsed().as_secs_f64() * 1e-9
+    }
 }
 
 /// Multiply–adds of one pass per pair and per actor of the Interaction Transformer (see its
@@ -317,6 +334,8 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
     let [_, h, w] = net.input_shape();
     let mut points = 0;
     let mut times: [Vec<f64>; 4] = Default::default();
+    let probe = PeakProbe::new(device, PEAK_MATMUL_SIZE);
+    let mut peak = Vec::with_capacity(config.frames);
     for frame in 0..=config.frames {
         // A front end primed with TF, map and the earlier sweeps; the newest sweep is timed.
         let mut frontend = Frontend::new(config.perception.clone())
@@ -345,6 +364,7 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
             for (series, value) in times.iter_mut().zip(stages) {
                 series.push(value);
             }
+            peak.push(probe.gflops());
         }
     }
     let [voxelize, detect, prediction, frame] = times.map(Percentiles::of);
@@ -360,6 +380,6 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         frame: timed(frame)?,
         detector_flops: config.model.detector.flops([h, w]),
         prediction_flops: prediction_flops(&config.model.predictor, config.actors),
-        peak_gflops: matmul_peak_gflops(device, PEAK_MATMUL_SIZE, 5),
+        peak_gflops: median(peak),
     })
 }

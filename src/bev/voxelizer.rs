@@ -209,6 +209,18 @@ pub struct VoxelizeStats {
     pub sweeps_ignored: usize,
 }
 
+/// ⌊x⌋ of a finite `x` within `isize`. `f32::floor` is a libm call on baseline x86-64, four
+/// per point here; a truncating cast and one compare give the same integer.
+#[inline]
+fn floor(x: f32) -> isize {
+    let truncated = x as isize;
+    if truncated as f32 > x {
+        truncated - 1
+    } else {
+        truncated
+    }
+}
+
 /// Turns motion-compensated sweeps and map rasters into the BEV input tensor.
 #[derive(Debug, Clone)]
 pub struct Voxelizer {
@@ -300,7 +312,7 @@ impl Voxelizer {
         let rows = self.config.grid.rows();
         let coordinates = self.voxel_coordinates(sweep, ground);
         // Bucket b holds points whose lower row is b − 1 (−1 for points in the first half row).
-        let bucket = |c: &[f32; 3]| (c[0].floor() as isize + 1) as usize;
+        let bucket = |c: &[f32; 3]| (floor(c[0]) + 1) as usize;
         let mut starts = vec![0usize; rows + 2];
         for c in &coordinates {
             starts[bucket(c)] += 1;
@@ -365,9 +377,8 @@ impl Voxelizer {
             g.cols() as isize,
             self.config.z_bins() as isize,
         );
-        let (r0, c0, k0) = (u.floor(), v.floor(), w.floor());
-        let (fr, fc, fk) = (u - r0, v - c0, w - k0);
-        let (r0, c0, k0) = (r0 as isize, c0 as isize, k0 as isize);
+        let (r0, c0, k0) = (floor(u), floor(v), floor(w));
+        let (fr, fc, fk) = (u - r0 as f32, v - c0 as f32, w - k0 as f32);
         for (k, wk) in [(k0, 1.0 - fk), (k0 + 1, fk)] {
             if k < 0 || k >= bins {
                 continue;
@@ -413,6 +424,13 @@ pub(crate) mod tests {
 
     fn at(t: &BevTensor, c: usize, r: usize, col: usize) -> f32 {
         t.data[(c * t.rows + r) * t.cols + col]
+    }
+
+    #[test]
+    fn floor_matches_f32_floor() {
+        for x in [-0.5, -1e-9, -0.0, 0.0, 0.25, 1.0, 1.5, 255.999, 639.5, -1.0, -1.25] {
+            assert_eq!(floor(x), x.floor() as isize, "{x}");
+        }
     }
 
     #[test]

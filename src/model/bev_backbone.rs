@@ -16,6 +16,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
+use rayon::prelude::*;
 
 /// Multiply–add count of one convolution, counted as 2 FLOPs each.
 pub(crate) fn conv_flops(channels: [usize; 2], kernel: usize, out_hw: [usize; 2]) -> u64 {
@@ -229,20 +230,43 @@ fn space_to_depth(x: Tensor<4>) -> Tensor<4> {
 struct Stem {
     mix: ConvBn,
     merge: Option<ConvBn>,
+    /// `merge` is the 2×2 stride-2 conv it stands for and reads the mixed map directly
+    /// ([`Stem::fold_batch_norm`]).
+    merge_is_strided: bool,
 }
 
 impl Stem {
+    /// [`ConvBn::fold_batch_norm`], and `merge` turned into the 2×2 stride-2 conv it is: its
+    /// weight `[C_out, 4·C, 1, 1]`, whose input channel `4c + 2i + j` is cell (i, j) of
+    /// channel c after [`space_to_depth`], is exactly the kernel `[C_out, C, 2, 2]`. This
+    /// skips the space-to-depth permute, a strided copy of the whole full-resolution map that
+    /// cost more than the merge conv itself.
     fn fold_batch_norm(self) -> Self {
+        if self.merge_is_strided {
+            return self;
+        }
+        let merge = self.merge.map(|merge| {
+            let mut merge = merge.fold_batch_norm();
+            let [c_out, c_in4, _, _] = merge.conv.weight.dims();
+            let weight = merge.conv.weight.val().reshape([c_out, c_in4 / 4, 2, 2]);
+            merge.conv.weight = Param::from_tensor(weight);
+            merge.conv.kernel_size = [2, 2];
+            merge.conv.stride = [2, 2];
+            merge.conv.padding = PaddingConfig2d::Explicit(0, 0, 0, 0);
+            merge
+        });
         Self {
             mix: self.mix.fold_batch_norm(),
-            merge: self.merge.map(ConvBn::fold_batch_norm),
+            merge_is_strided: merge.is_some(),
+            merge,
         }
     }
 
     fn forward(&self, bev: Tensor<4>) -> Tensor<4> {
         let x = self.mix.forward(bev); // [B, C_mix, H, W]
         match &self.merge {
-            Some(merge) => merge.forward(space_to_depth(x)), // [B, C_stem, H/2, W/2]
+            Some(merge) if self.merge_is_strided => merge.forward(x), // [B, C_stem, H/2, W/2]
+            Some(merge) => merge.forward(space_to_depth(x)),          // [B, C_stem, H/2, W/2]
             None => x,
         }
     }
@@ -321,9 +345,11 @@ impl InputFormat {
     /// the whole compact input took 18–45 ms of a frame on 2 cores, a quarter of the detector.
     pub fn encode(&self, values: &mut [f32]) {
         if self.log_input {
-            for v in values.iter_mut().filter(|v| **v != 0.0) {
-                *v = v.ln_1p();
-            }
+            values.par_chunks_mut(1 << 16).for_each(|chunk| {
+                for v in chunk.iter_mut().filter(|v| **v != 0.0) {
+                    *v = v.ln_1p();
+                }
+            });
         }
     }
 }
@@ -431,6 +457,7 @@ impl BevBackboneConfig {
                 Stem {
                     mix: mix.init(device),
                     merge: merge.map(|m| m.init(device)),
+                    merge_is_strided: false,
                 }
             },
             stages,
@@ -558,6 +585,24 @@ mod tests {
         // Folding twice is folding once.
         folded
             .fold_batch_norm()
+            .forward(x)
+            .into_data()
+            .assert_approx_eq::<f32>(&expected.into_data(), Tolerance::default());
+    }
+
+    #[test]
+    fn folded_backbone_computes_what_the_trained_one_does() {
+        use burn::tensor::{Distribution, Tolerance};
+        let device = Device::default();
+        // Stride-2 stem (the merge becomes a strided conv), an odd input edge (dropped by
+        // both forms), and every stage type.
+        let config = BevBackboneConfig::new(3, 8, 2, vec![8, 16], vec![1, 1], 4, 8);
+        let backbone = super::super::init_seeded(&device, 5, || config.init(&device));
+        let x = Tensor::<4>::random([2, 3, 17, 16], Distribution::Uniform(0.0, 3.0), &device);
+        let expected = backbone.forward(x.clone());
+        let folded = backbone.fold_batch_norm();
+        assert!(folded.stem.merge_is_strided);
+        folded
             .forward(x)
             .into_data()
             .assert_approx_eq::<f32>(&expected.into_data(), Tolerance::default());
