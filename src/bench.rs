@@ -153,7 +153,11 @@ impl fmt::Display for BenchReport {
                 ),
             ),
             ("detect", self.detect, rate(self.detector_gflops())),
-            ("prediction", self.prediction, rate(self.prediction_gflops())),
+            (
+                "prediction",
+                self.prediction,
+                rate(self.prediction_gflops()),
+            ),
             ("frame", self.frame, String::new()),
         ] {
             writeln!(
@@ -318,8 +322,8 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
             "model and front end use different BEV inputs".into(),
         ));
     }
-    let net = try_init_seeded(device, config.scene.seed, || config.model.init(device))?
-        .fold_batch_norm();
+    let net =
+        try_init_seeded(device, config.scene.seed, || config.model.init(device))?.fold_batch_norm();
     let sample = TrainingSamples::new(config.scene.clone(), false)
         .map_err(|source| DataError::sim(config.scene.seed, source))?
         .next()

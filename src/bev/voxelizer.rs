@@ -428,7 +428,9 @@ pub(crate) mod tests {
 
     #[test]
     fn floor_matches_f32_floor() {
-        for x in [-0.5, -1e-9, -0.0, 0.0, 0.25, 1.0, 1.5, 255.999, 639.5, -1.0, -1.25] {
+        for x in [
+            -0.5, -1e-9, -0.0, 0.0, 0.25, 1.0, 1.5, 255.999, 639.5, -1.0, -1.25,
+        ] {
             assert_eq!(floor(x), x.floor() as isize, "{x}");
         }
     }

@@ -557,7 +557,10 @@ mod tests {
         format.encode(&mut plain);
         assert_eq!(plain, values);
         let mut compressed = values;
-        config.with_log_input(true).input_format(1, 1).encode(&mut compressed);
+        config
+            .with_log_input(true)
+            .input_format(1, 1)
+            .encode(&mut compressed);
         assert_eq!(compressed, values.map(f32::ln_1p));
     }
 

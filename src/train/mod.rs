@@ -386,9 +386,12 @@ impl StepData for FrameData {
                 self.seed ^ (step as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03),
             );
             let bev = &model.config().bev;
-            stack_with(&examples, &model.input_format(), train_device, |x, labels| {
-                self.augment.apply(bev, x, labels, &mut rng)
-            })?
+            stack_with(
+                &examples,
+                &model.input_format(),
+                train_device,
+                |x, labels| self.augment.apply(bev, x, labels, &mut rng),
+            )?
         } else {
             stack(&examples, &model.input_format(), train_device)?
         };
