@@ -82,8 +82,11 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 }
 
 /// [`outputs_digest`] of `itx replay bags/sim_test_20001 --record` with the committed weights,
-/// on the Flex CPU backend, with the tracker's ids and `~/output/tracked_objects`.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x9643_9cd5_5eee_c9be;
+/// on the Flex CPU backend, with the tracker's ids and `~/output/tracked_objects`, and the
+/// network as inference runs it (batch norms folded, the stem's merge as a strided conv): the
+/// folding changes float rounding, so it changed the bytes (not the evaluation, which
+/// `committed_results` checks).
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x70e3_eeb3_ca14_871d;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
