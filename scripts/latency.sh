@@ -3,7 +3,8 @@
 # weights, `itx replay --publish BAG --loop` as the sensor (20 Hz sweeps) and `itx latency` as
 # the subscriber, all on this machine in a private network namespace (nothing leaves it), for
 # SECONDS. Prints the pipeline latency and processing time p50 / p90 / p99, frames/s and the
-# sweeps superseded (docs/performance.md).
+# sweeps superseded, then the same bag's in-process replay (front end + model per frame, no
+# DDS) on the idle machine (docs/performance.md).
 #
 #   scripts/latency.sh [--secure] [SECONDS] [BAG]
 #
@@ -71,3 +72,13 @@ if ! "$ITX" latency --duration "$seconds" "${probe_enclave[@]}" 2>"$work/latency
     echo "--- player log (tail)"; tail -20 "$work/player.log"
     exit 1
 fi
+
+# The same bag replayed in one process, with the node and the player stopped: the front end and
+# the model alone, every sweep, no DDS.
+for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+wait 2>/dev/null || true
+pids=()
+echo
+echo "# in-process replay of $bag, every sweep (\`itx replay\`, no DDS, node and player stopped)"
+"$ITX" replay "$bag" 2>"$work/replay.log" | grep -E "frames,|^frame latency"
+

@@ -586,8 +586,8 @@ impl fmt::Display for HarnessSummary {
         if let Some(p) = self.latency {
             writeln!(
                 f,
-                "frame latency (front end + model): p50 {:.1} ms, p99 {:.1} ms",
-                p.p50_ms, p.p99_ms
+                "frame latency (front end + model): p50 {:.1} ms, p90 {:.1} ms, p99 {:.1} ms",
+                p.p50_ms, p.p90_ms, p.p99_ms
             )?;
         }
         writeln!(f, "{}", self.counters)?;
