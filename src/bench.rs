@@ -87,11 +87,10 @@ impl Percentiles {
             return None;
         }
         samples_ms.sort_by(f64::total_cmp);
-        let at = |q: f64| samples_ms[((samples_ms.len() - 1) as f64 * q).round() as usize];
         Some(Self {
-            p50_ms: at(0.5),
-            p90_ms: at(0.9),
-            p99_ms: at(0.99),
+            p50_ms: nearest_rank(&samples_ms, 0.5),
+            p90_ms: nearest_rank(&samples_ms, 0.9),
+            p99_ms: nearest_rank(&samples_ms, 0.99),
         })
     }
 }
@@ -182,10 +181,18 @@ impl fmt::Display for BenchReport {
     }
 }
 
-/// The middle value (upper middle of an even count); NaN without values.
+/// The `q` quantile (0–1) of non-empty ascending `sorted` values, by nearest rank.
+fn nearest_rank(sorted: &[f64], q: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// The p50 of `values` (as [`Percentiles`] ranks them); NaN without values.
 fn median(mut values: Vec<f64>) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
     values.sort_by(f64::total_cmp);
-    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
+    nearest_rank(&values, 0.5)
 }
 
 /// Two random `n × n` f32 matrices on a device, whose product measures the backend's peak.
@@ -386,4 +393,19 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         prediction_flops: prediction_flops(&config.model.predictor, config.actors),
         peak_gflops: median(peak),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_ranks_as_percentiles_p50_does() {
+        for values in [vec![3.0, 1.0, 2.0], vec![4.0, 1.0, 3.0, 2.0], vec![7.0]] {
+            let p50 = Percentiles::of_ms(values.clone()).unwrap().p50_ms;
+            assert_eq!(median(values), p50);
+        }
+        assert_eq!(median(vec![4.0, 1.0, 3.0, 2.0]), 3.0);
+        assert!(median(Vec::new()).is_nan());
+    }
 }

@@ -271,8 +271,9 @@ impl InteractionTransformerNet {
         Ok(())
     }
 
-    /// L_total of a batch: `bev` `[B, C, H, W]` (encoded: [`Self::input_format`]) and its labels (one list per sample, in
-    /// `base_link`), with the prediction stage run on `source`'s boxes.
+    /// L_total of a batch: `bev` `[B, C, H, W]` (encoded: [`Self::input_format`]) and its
+    /// labels (one list per sample, in `base_link`), with the prediction stage run on
+    /// `source`'s boxes.
     pub fn forward_train(
         &self,
         bev: Tensor<4>,
