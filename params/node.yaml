@@ -21,8 +21,11 @@
       diagnostics_period_s: 1.0
       # At most one warning per kind of problem per period [s], (0, 3600].
       warn_period_s: 5.0
-      # TF, map and camera messages queued for the worker, 1..100000.
+      # TF, map and camera messages queued for the worker, 1..100000; only the newest image and
+      # info of each camera and the newest map wait, and static TF and the map are dropped last.
       input_queue_depth: 1024
+      # The same queue's bound in memory [MiB], 1..65536.
+      input_queue_max_mib: 256
     # Tracking of the predicted actors across frames (ids in ~/output/actors, UUIDs in
     # ~/output/objects, ~/output/tracked_objects).
     tracker:

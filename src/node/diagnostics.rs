@@ -12,8 +12,10 @@ pub struct NodeCounters {
     pub frontend: FrontendCounters,
     /// Sweeps replaced by a newer one while the worker was busy (newest wins).
     pub sweeps_superseded: u64,
-    /// TF / map / camera messages dropped because the worker's queue was full.
+    /// TF / map / camera messages dropped because the worker's queue was over its bounds.
     pub input_queue_overflows: u64,
+    /// Camera images and infos, and maps, replaced by a newer one before the worker applied them.
+    pub inputs_superseded: u64,
     /// DDS samples that did not deserialize as their topic's type.
     pub undecodable_samples: u64,
     pub camera_errors: u64,
@@ -43,6 +45,7 @@ impl NodeCounters {
             ("camera_errors", self.camera_errors),
             ("time_jumps_back", f.time_jumps_back),
             ("input_queue_overflows", self.input_queue_overflows),
+            ("inputs_superseded", self.inputs_superseded),
             ("predictions", self.predictions),
             (
                 "predictions_skipped_unsubscribed",

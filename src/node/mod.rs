@@ -43,7 +43,7 @@ use crate::shutdown::ShutdownSignal;
 pub use diagnostics::NodeCounters;
 pub use params::{tracker_params, CameraTransport, NodeConfig, NodeSettings};
 
-use inbox::Inbox;
+use inbox::{Inbox, InboxLimits};
 use inputs::{Input, Subscriptions};
 use publishers::Publishers;
 use rate_limit::RateLimit;
@@ -149,7 +149,10 @@ pub fn run_node_with(
         subscriptions.describe()
     );
 
-    let inbox = Arc::new(Inbox::new(settings.node.input_queue_depth));
+    let inbox = Arc::new(Inbox::new(InboxLimits {
+        max_updates: settings.node.input_queue_depth,
+        max_bytes: settings.node.input_queue_max_mib << 20,
+    }));
     let undecodable = Arc::new(AtomicU64::new(0));
     let (output_tx, mut output_rx) = mpsc::channel(16);
     let pointcloud_topic = args.resolve(topics::POINTCLOUD)?;

@@ -42,8 +42,11 @@ pub struct NodeConfig {
     pub diagnostics_period_s: f64,
     /// At most one log line per kind of problem per this period [s].
     pub warn_period_s: f64,
-    /// TF, map and camera messages waiting for the worker; beyond this the oldest is dropped.
+    /// TF, map and camera messages waiting for the worker; beyond this the oldest that is not
+    /// latched (static TF, the map) is dropped.
     pub input_queue_depth: usize,
+    /// The same queue's bound in memory [MiB].
+    pub input_queue_max_mib: usize,
 }
 
 impl Default for NodeConfig {
@@ -57,6 +60,7 @@ impl Default for NodeConfig {
             diagnostics_period_s: 1.0,
             warn_period_s: 5.0,
             input_queue_depth: 1024,
+            input_queue_max_mib: 256,
         }
     }
 }
@@ -86,6 +90,12 @@ impl NodeConfig {
             return Err(ConfigError::Invalid(format!(
                 "node.input_queue_depth = {}: expected 1 <= value <= 100000",
                 self.input_queue_depth
+            )));
+        }
+        if !(1..=65_536).contains(&self.input_queue_max_mib) {
+            return Err(ConfigError::Invalid(format!(
+                "node.input_queue_max_mib = {}: expected 1 <= value <= 65536",
+                self.input_queue_max_mib
             )));
         }
         if self.cameras.len() > 16 {

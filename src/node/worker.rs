@@ -11,7 +11,7 @@ use tokio::sync::mpsc;
 use tracing::{info, warn};
 
 use super::diagnostics::{diagnostic_array, Health, NodeCounters};
-use super::inbox::Inbox;
+use super::inbox::{Inbox, Queued};
 use super::params::NodeConfig;
 use super::rate_limit::RateLimit;
 use crate::pipeline::{CameraMessage, ModelOutputs, Pipeline};
@@ -33,6 +33,60 @@ pub enum StateUpdate {
         index: usize,
         message: CameraMessage,
     },
+}
+
+/// Which older update a new one replaces in the inbox: only a camera's newest image and
+/// info, and the newest map, are worth applying.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UpdateKey {
+    Map,
+    CameraImage(usize),
+    CameraInfo(usize),
+}
+
+impl Queued for StateUpdate {
+    type Key = UpdateKey;
+
+    fn key(&self) -> Option<UpdateKey> {
+        match self {
+            Self::Tf { .. } => None,
+            Self::Map(_) => Some(UpdateKey::Map),
+            Self::Camera {
+                index,
+                message: CameraMessage::Info(_),
+            } => Some(UpdateKey::CameraInfo(*index)),
+            Self::Camera { index, .. } => Some(UpdateKey::CameraImage(*index)),
+        }
+    }
+
+    fn is_latched(&self) -> bool {
+        matches!(self, Self::Tf { is_static: true, .. } | Self::Map(_))
+    }
+
+    fn size_bytes(&self) -> usize {
+        /// Headers, numbers and allocation overhead of one message or element, roughly.
+        const FIXED: usize = 128;
+        let strings = |s: &[String]| s.iter().map(|s| FIXED + s.len()).sum::<usize>();
+        FIXED
+            + match self {
+                Self::Tf { msg, .. } => msg
+                    .transforms
+                    .iter()
+                    .map(|t| FIXED + t.header.frame_id.len() + t.child_frame_id.len())
+                    .sum(),
+                Self::Map(map) => {
+                    let layers = map.data.iter().map(|layer| {
+                        FIXED + 4 * layer.data.len() + layer.layout.dim.len() * FIXED
+                    });
+                    layers.sum::<usize>() + strings(&map.layers) + strings(&map.basic_layers)
+                }
+                Self::Camera { message, .. } => match message {
+                    CameraMessage::Image(image) => image.data.len() + image.encoding.len(),
+                    CameraMessage::Compressed(image) => image.data.len() + image.format.len(),
+                    CameraMessage::Info(info) => FIXED + 8 * info.d.len(),
+                },
+            }
+    }
 }
 
 /// A sweep waiting for the worker.
@@ -159,6 +213,7 @@ impl Worker {
         run.counters.frontend = self.pipeline.frontend().counters();
         run.counters.sweeps_superseded = drops.sweeps_superseded;
         run.counters.input_queue_overflows = drops.state_overflow;
+        run.counters.inputs_superseded = drops.state_superseded;
         run.counters.undecodable_samples = self.undecodable_samples.load(Ordering::Relaxed);
         run.counters
     }

@@ -1,11 +1,15 @@
 //! Bad input over DDS: the node keeps publishing, and its counters say what happened.
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
+
+use interaction_transformer::bag::BagReader;
 
 use interaction_transformer::node::topics::{latched_qos, reliable_qos};
 use interaction_transformer::ros::msgs::autoware_internal_debug_msgs::Float64Stamped;
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::diagnostic_msgs::DiagnosticArray;
+use interaction_transformer::ros::msgs::grid_map_msgs::GridMap;
 use interaction_transformer::ros::msgs::sensor_msgs::{Image, PointCloud2};
 use interaction_transformer::ros::msgs::std_msgs::Header;
 use interaction_transformer::ros::msgs::tf2_msgs::TFMessage;
@@ -207,4 +211,92 @@ netns_test!(a_panicking_model_stops_the_node_with_an_error_so_it_is_restarted, d
         Err(NodeError::WorkerPanicked(reason)) => assert!(reason.contains("a bug in the model"), "{reason}"),
         other => panic!("expected the worker's panic, got {other:?}"),
     }
+});
+
+/// Stalls `stall` on its first call, then answers at once; records whether each frame had
+/// the map.
+struct StallsOnFirstCall {
+    stall: Duration,
+    map_used: Arc<Mutex<Vec<bool>>>,
+}
+
+impl ActorPredictor for StallsOnFirstCall {
+    fn predict(
+        &mut self,
+        frame: &BevFrame<'_>,
+        _cameras: &[CameraSnapshot<'_>],
+    ) -> Result<Vec<ActorForecast>, PredictError> {
+        let mut calls = self.map_used.lock().unwrap();
+        if calls.is_empty() {
+            std::thread::sleep(self.stall);
+        }
+        calls.push(frame.map_used);
+        Ok(Vec::new())
+    }
+}
+
+netns_test!(a_camera_flood_while_the_model_stalls_keeps_static_tf_and_the_map, domain 55, {
+    let map_used = Arc::new(Mutex::new(Vec::new()));
+    let model = StallsOnFirstCall {
+        stall: Duration::from_secs(5),
+        map_used: Arc::clone(&map_used),
+    };
+    // A queue of 16 updates: the flood below is ten times that.
+    let args = [
+        "-p",
+        "node.cameras:=[front]",
+        "-p",
+        "node.input_queue_depth:=16",
+        "-r",
+        "~/input/map:=/map",
+    ];
+    let node = RunningNode::start_with_predictor(&args, Some(Box::new(model)), None);
+    let mut probe = Probe::new("flood_probe");
+    let actors = probe.subscribe::<PredictedActors>(&format!("{NODE}/output/actors"), reliable_qos(10));
+    let tf_static = probe.publisher::<TFMessage>("/tf_static", latched_qos(1));
+    let map = probe.publisher::<GridMap>("/map", latched_qos(1));
+    let tf_pub = probe.publisher::<TFMessage>("/tf", reliable_qos(100));
+    let sweeps = probe.publisher::<PointCloud2>(&format!("{NODE}/input/pointcloud"), reliable_qos(5));
+    let images = probe.publisher::<Image>(&format!("{NODE}/input/camera/front/image"), reliable_qos(50));
+    std::thread::sleep(Duration::from_secs(2));
+    for k in 0..100 {
+        let t = T0_NS + k * 50 * MS;
+        tf_pub.publish(tf("map", "base_link", t, &map_from_base(t))).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    // A sweep already in base_link (no static TF needed) starts the 5 s stall.
+    sweeps.publish(cloud(T0_NS + 100 * MS, "base_link", 100)).unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    // While the worker is stalled: the latched inputs, then 160 images.
+    tf_static.publish(tf("base_link", "lidar", T0_NS, &base_from_lidar())).unwrap();
+    let bag = BagReader::open(crate::support::synthetic_bag().to_str().unwrap()).unwrap();
+    let first_map = bag.messages(Some(&["/map"])).next().unwrap().unwrap();
+    map.publish(first_map.decode().unwrap()).unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    for k in 0..160 {
+        let image = Image {
+            header: header(T0_NS + k * 20 * MS, "front_optical"),
+            height: 48,
+            width: 64,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: 64 * 3,
+            data: vec![0; 64 * 48 * 3],
+        };
+        images.publish(image).unwrap();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_secs(4));
+    // After the stall, sweeps in the LiDAR's frame need the static TF; the map is used.
+    for k in 0..3 {
+        sweeps.publish(cloud(T0_NS + (20 + k) * 100 * MS, "lidar", 100)).unwrap();
+        std::thread::sleep(Duration::from_millis(400));
+    }
+    let answered = actors.wait_for(Duration::from_secs(10), |a| a.len() >= 4);
+    let counters = node.stop();
+    let calls = map_used.lock().unwrap().clone();
+    assert_eq!(answered.len(), 4, "{calls:?} {counters:?}");
+    assert_eq!(calls, [false, true, true, true], "{counters:?}");
+    assert_eq!(counters.frontend.sweeps_without_transform, 0, "{counters:?}");
+    assert!(counters.inputs_superseded >= 100, "the flood kept only newest images: {counters:?}");
 });
