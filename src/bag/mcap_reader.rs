@@ -18,6 +18,13 @@ use super::{BagError, BagMessage, TopicInfo, MAX_MESSAGE_BYTES};
 
 /// Opcode (1 byte) and length (8 bytes) before every record body.
 const RECORD_PREFIX_LEN: usize = 9;
+/// Message bytes held back at most to put overlapping chunks in log-time order. Past it the
+/// earliest buffered message is yielded anyway: a damaged or hostile chunk index (one claiming
+/// that a chunk at the end of the file starts at time 0) would otherwise hold the whole bag in
+/// memory. Ordinary bags hold back a chunk or two (a few MiB).
+const MAX_REORDER_BYTES: usize = 256 << 20;
+/// What one buffered message costs beyond its data [bytes], roughly.
+const PENDING_OVERHEAD_BYTES: usize = 96;
 /// The channel metadata key under which rosbag2 stores the offered QoS profiles.
 pub(crate) const QOS_METADATA_KEY: &str = "offered_qos_profiles";
 
@@ -113,6 +120,9 @@ impl McapFile {
             time_range_ns: None,
             horizon,
             ready: BinaryHeap::new(),
+            ready_bytes: 0,
+            max_ready_bytes: MAX_REORDER_BYTES,
+            order_given_up: false,
             loaded: 0,
             reading: true,
             error: None,
@@ -206,6 +216,12 @@ struct Pending {
     message: BagMessage,
 }
 
+impl Pending {
+    fn cost_bytes(&self) -> usize {
+        PENDING_OVERHEAD_BYTES + self.message.data.len()
+    }
+}
+
 impl PartialEq for Pending {
     fn eq(&self, other: &Self) -> bool {
         (self.log_time, self.position) == (other.log_time, other.position)
@@ -237,6 +253,10 @@ pub(crate) struct McapMessages {
     time_range_ns: Option<(i64, i64)>,
     horizon: ChunkHorizon,
     ready: BinaryHeap<Reverse<Pending>>,
+    /// Bytes held in `ready`, and the most it may hold before order gives way.
+    ready_bytes: usize,
+    max_ready_bytes: usize,
+    order_given_up: bool,
     /// Messages buffered so far, for their file-order tie-break.
     loaded: u64,
     /// False once the footer or the damage has been reached.
@@ -255,10 +275,22 @@ impl Iterator for McapMessages {
             } else {
                 u64::MAX
             };
-            if let Some(Reverse(first)) = self.ready.peek() {
-                if first.log_time <= horizon {
-                    return self.ready.pop().map(|Reverse(p)| Ok(p.message));
+            let (due, out_of_order) = match self.ready.peek() {
+                Some(Reverse(first)) => {
+                    let over_budget = self.ready_bytes > self.max_ready_bytes;
+                    let in_order = first.log_time <= horizon;
+                    (in_order || over_budget, !in_order && over_budget)
                 }
+                None => (false, false),
+            };
+            if out_of_order {
+                self.warn_order_given_up();
+            }
+            if due {
+                return self.ready.pop().map(|Reverse(p)| {
+                    self.ready_bytes -= p.cost_bytes();
+                    Ok(p.message)
+                });
             }
             if !self.reading {
                 return self.error.take().map(Err);
@@ -407,18 +439,32 @@ impl McapMessages {
                         data: data.into_owned(),
                     };
                     self.loaded += 1;
-                    let position = self.loaded;
-                    self.ready.push(Reverse(Pending {
+                    let pending = Pending {
                         log_time: header.log_time,
-                        position,
+                        position: self.loaded,
                         message,
-                    }));
+                    };
+                    self.ready_bytes += pending.cost_bytes();
+                    self.ready.push(Reverse(pending));
                 }
             }
             // Chunk-local indexes and the like carry nothing the stream needs.
             _ => {}
         }
         Ok(())
+    }
+
+    /// Logged once per file: messages may now come out of log-time order.
+    fn warn_order_given_up(&mut self) {
+        if !self.order_given_up {
+            self.order_given_up = true;
+            tracing::warn!(
+                path = %self.path.display(),
+                "more than {} MiB held back for log-time order (the chunk index claims an \
+                 earlier chunk still to come); yielding messages in file order from here",
+                self.max_ready_bytes >> 20
+            );
+        }
     }
 
     fn corrupt(&self, offset: usize, reason: String) -> BagError {
@@ -444,5 +490,48 @@ impl McapMessages {
             size,
             limit: MAX_MESSAGE_BYTES,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bag::BagWriter;
+    use crate::ros::msgs::builtin_interfaces::Time;
+    use crate::ros::msgs::std_msgs::Header;
+
+    /// An index claiming that a chunk still to come starts at time 0 holds every message back
+    /// until the end of the file, unless the reorder budget lets them go.
+    #[test]
+    fn the_reorder_buffer_gives_way_past_its_budget() {
+        let dir = tempfile::tempdir().unwrap();
+        let bag = dir.path().join("ordered");
+        let mut writer = BagWriter::create(&bag).unwrap();
+        for i in 0..100i64 {
+            let header = Header {
+                stamp: Time::from_nanos(i),
+                frame_id: "f".into(),
+            };
+            writer.write("/header", 1_000 + i, &header).unwrap();
+        }
+        writer.finish().unwrap();
+        let file = McapFile::open(&bag.join("ordered_0.mcap")).unwrap();
+        let first_while_reading = |max_ready_bytes: usize| {
+            let mut walk = file.messages(None);
+            walk.horizon = ChunkHorizon {
+                chunks: vec![(u64::MAX, 0)],
+            };
+            walk.max_ready_bytes = max_ready_bytes;
+            let first = walk.next().unwrap().unwrap();
+            let still_reading = walk.reading;
+            let times: Vec<i64> = std::iter::once(first)
+                .chain(walk.map(|m| m.unwrap()))
+                .map(|m| m.log_time_ns)
+                .collect();
+            assert_eq!(times, (1_000..1_100).collect::<Vec<_>>());
+            still_reading
+        };
+        assert!(!first_while_reading(MAX_REORDER_BYTES), "held back to the end");
+        assert!(first_while_reading(1_000), "let go past 1000 bytes");
     }
 }
