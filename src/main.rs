@@ -45,6 +45,11 @@ enum Command {
         /// The bag: a rosbag2 directory, or a single .mcap / .db3 file.
         bag: PathBuf,
     },
+    /// Repair bags: `itx bag reindex DIR` after a recording was cut short.
+    Bag {
+        #[command(subcommand)]
+        command: BagCommand,
+    },
     /// Replay a bag's LiDAR, TF and map through the BEV front end and report each frame.
     Voxelize {
         /// The bag: a rosbag2 directory, or a single .mcap / .db3 file.
@@ -318,6 +323,17 @@ enum Command {
 }
 
 #[derive(Subcommand)]
+enum BagCommand {
+    /// Rebuild a bag directory's metadata.yaml from its files, like `ros2 bag reindex`; an MCAP
+    /// file cut short (no summary or footer) is first rewritten with every message of its
+    /// complete chunks, the original kept as `<file>.damaged`.
+    Reindex {
+        /// The bag directory.
+        bag: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
 enum Dataset {
     /// One nuScenes scene (LiDAR sweeps, ego poses, front camera, vehicle labels with 3 s futures).
     Nuscenes {
@@ -420,6 +436,17 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
     match command {
         Command::Info { bag } => {
             print!("{}", BagReader::open(&bag)?.info());
+        }
+        Command::Bag {
+            command: BagCommand::Reindex { bag },
+        } => {
+            for file in interaction_transformer::bag::reindex(&bag)? {
+                let repaired = file.damaged_original.map_or(String::new(), |original| {
+                    format!(" (cut short: rewritten, original kept as {})", original.display())
+                });
+                println!("{}: {} messages{repaired}", file.path.display(), file.message_count);
+            }
+            println!("wrote {}", bag.join("metadata.yaml").display());
         }
         Command::Voxelize {
             bag,

@@ -64,6 +64,11 @@ impl McapFile {
         })
     }
 
+    /// The whole file.
+    pub fn bytes(&self) -> &[u8] {
+        &self.map
+    }
+
     /// Topics, counts and time range: from the summary, or by reading the whole file when the
     /// summary is missing or damaged (a file cut short by a crash).
     pub fn contents(&self) -> McapContents {

@@ -18,7 +18,7 @@ pub(crate) const FILE_NAME: &str = "metadata.yaml";
 const MAX_METADATA_BYTES: u64 = 16 * 1024 * 1024;
 /// MCAP channel ids are 16-bit, so no bag has more topics.
 pub(crate) const MAX_TOPICS: usize = 1 << 16;
-const MAX_FILES: usize = 100_000;
+pub(crate) const MAX_FILES: usize = 100_000;
 
 #[derive(Debug, Serialize, Deserialize)]
 struct MetadataFile {
@@ -91,6 +91,18 @@ impl Default for OfferedQos {
 }
 
 impl OfferedQos {
+    /// Version 9's sequence from the YAML text (as MCAP channel metadata holds it); text that
+    /// is not a YAML list is kept as it is.
+    pub fn from_text(text: &str) -> Self {
+        if text.trim().is_empty() {
+            return OfferedQos::Profiles(Vec::new());
+        }
+        match serde_yaml_ng::from_str(text) {
+            Ok(profiles) => OfferedQos::Profiles(profiles),
+            Err(_) => OfferedQos::Text(text.to_owned()),
+        }
+    }
+
     /// The profiles as YAML text, the form rosbag2 puts into MCAP channel metadata.
     pub fn to_text(&self) -> String {
         match self {
@@ -101,6 +113,14 @@ impl OfferedQos {
                 .unwrap_or_default(),
         }
     }
+}
+
+/// What one storage file of a bag holds, for [`BagMetadata::describe`].
+pub(crate) struct StorageFileContents {
+    /// Relative to the bag directory.
+    pub path: String,
+    pub topics: Vec<TopicInfo>,
+    pub time_range_ns: Option<(i64, i64)>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -211,6 +231,87 @@ impl BagMetadata {
                 message_count: t.message_count,
             })
             .collect()
+    }
+
+    /// The metadata of a bag whose messages are in `files` (in order, names relative to the bag
+    /// directory), all of one storage format. Topics are listed in the order first seen.
+    pub fn describe(
+        storage: StorageId,
+        files: &[StorageFileContents],
+        ros_distro: Option<String>,
+    ) -> Self {
+        let mut topics: Vec<TopicInfo> = Vec::new();
+        for topic in files.iter().flat_map(|f| &f.topics) {
+            match topics.iter_mut().find(|t| t.name == topic.name) {
+                Some(known) => known.message_count += topic.message_count,
+                None => topics.push(topic.clone()),
+            }
+        }
+        let span = |range: Option<(i64, i64)>| {
+            let (start_ns, end_ns) = range.unwrap_or((0, 0));
+            let starting_time = StartingTime {
+                nanoseconds_since_epoch: start_ns,
+            };
+            let duration = Duration {
+                nanoseconds: end_ns - start_ns,
+            };
+            (starting_time, duration)
+        };
+        let whole_range = files
+            .iter()
+            .filter_map(|f| f.time_range_ns)
+            .reduce(|(s0, e0), (s1, e1)| (s0.min(s1), e0.max(e1)));
+        let (starting_time, duration) = span(whole_range);
+        BagMetadata {
+            version: VERSION,
+            storage_identifier: storage.as_str().to_owned(),
+            duration,
+            starting_time,
+            message_count: topics.iter().map(|t| t.message_count).sum(),
+            topics_with_message_count: topics
+                .iter()
+                .map(|t| TopicWithMessageCount {
+                    topic_metadata: TopicMetadata {
+                        name: t.name.clone(),
+                        type_name: t.type_name.clone(),
+                        serialization_format: t.serialization_format.clone(),
+                        offered_qos_profiles: OfferedQos::from_text(&t.offered_qos_profiles),
+                        type_description_hash: String::new(),
+                    },
+                    message_count: t.message_count,
+                })
+                .collect(),
+            compression_format: String::new(),
+            compression_mode: String::new(),
+            relative_file_paths: files.iter().map(|f| f.path.clone()).collect(),
+            files: files
+                .iter()
+                .map(|f| {
+                    let (starting_time, duration) = span(f.time_range_ns);
+                    FileInformation {
+                        path: f.path.clone(),
+                        starting_time,
+                        duration,
+                        message_count: f.topics.iter().map(|t| t.message_count).sum(),
+                    }
+                })
+                .collect(),
+            custom_data: None,
+            ros_distro,
+        }
+    }
+
+    /// Writes `metadata.yaml` into the bag directory `dir`: written whole, then renamed, so a
+    /// reader never sees half of one.
+    pub fn write_to(&self, dir: &Path) -> Result<(), BagError> {
+        let io = |path: &Path| {
+            let path = path.to_owned();
+            move |source| BagError::Io { path, source }
+        };
+        let staging = dir.join(format!("{FILE_NAME}.partial"));
+        std::fs::write(&staging, self.to_yaml()).map_err(io(&staging))?;
+        let final_path = dir.join(FILE_NAME);
+        std::fs::rename(&staging, &final_path).map_err(io(&final_path))
     }
 
     /// The YAML text of the whole `metadata.yaml`.

@@ -11,6 +11,7 @@ mod mcap_reader;
 mod merge;
 mod metadata;
 mod reader;
+mod reindex;
 mod sqlite_reader;
 mod writer;
 
@@ -26,6 +27,7 @@ use crate::ros::msgs::RosMessage;
 pub use info::BagInfo;
 pub use merge::Messages;
 pub use reader::BagReader;
+pub use reindex::{reindex, ReindexedFile};
 pub use writer::BagWriter;
 
 /// The largest message (and MCAP record or chunk) we accept, read or written.
@@ -39,7 +41,7 @@ pub enum BagError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{path} is not a rosbag2 bag: expected a directory with metadata.yaml, or a .mcap or .db3 file")]
+    #[error("{path} is not a rosbag2 bag: expected a directory with metadata.yaml, or a .mcap or .db3 file (a recording cut short has no metadata.yaml: `itx bag reindex DIR` rebuilds it)")]
     NotABag { path: PathBuf },
     #[error("{path}: invalid metadata: {reason}")]
     Metadata { path: PathBuf, reason: String },

@@ -10,9 +10,8 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 
 use super::mcap_reader::QOS_METADATA_KEY;
-use super::metadata::{self, BagMetadata, Duration, FileInformation, OfferedQos, StartingTime};
-use super::metadata::{TopicMetadata, TopicWithMessageCount};
-use super::{BagError, StorageId, MAX_MESSAGE_BYTES};
+use super::metadata::{BagMetadata, StorageFileContents};
+use super::{BagError, StorageId, TopicInfo, MAX_MESSAGE_BYTES};
 use crate::ros::msgs::definition::full_definition;
 use crate::ros::msgs::RosMessage;
 
@@ -80,8 +79,22 @@ struct WrittenTopic {
     count: u64,
 }
 
+/// How this crate writes MCAP: the rosbag2 profile, zstd chunks at `level`, compressed on the
+/// calling thread (the node has its own work for the other cores).
+pub(crate) fn mcap_write_options(level: u32) -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .profile("ros2")
+        .library(concat!(
+            "interaction-transformer/",
+            env!("CARGO_PKG_VERSION")
+        ))
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(level)
+        .compression_threads(0)
+}
+
 /// zstd's own default level.
-const DEFAULT_ZSTD_LEVEL: u32 = 3;
+pub(crate) const DEFAULT_ZSTD_LEVEL: u32 = 3;
 
 impl BagWriter {
     /// Creates the bag directory `dir` (which must not exist yet) and its MCAP file
@@ -133,16 +146,7 @@ impl BagWriter {
             path: path.clone(),
             source,
         })?;
-        let mcap = mcap::WriteOptions::new()
-            .profile("ros2")
-            .library(concat!(
-                "interaction-transformer/",
-                env!("CARGO_PKG_VERSION")
-            ))
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(level)
-            // Compress on the calling thread: the node has its own work for the other cores.
-            .compression_threads(0)
+        let mcap = mcap_write_options(level)
             .create(BufWriter::new(file))
             .map_err(|source| BagError::Mcap {
                 path,
@@ -326,53 +330,28 @@ impl OpenBag {
     }
 
     fn metadata(&self) -> BagMetadata {
-        let (start_ns, end_ns) = self.time_range_ns.unwrap_or((0, 0));
-        let starting_time = StartingTime {
-            nanoseconds_since_epoch: start_ns,
+        let topics = self
+            .topics
+            .iter()
+            .map(|t| TopicInfo {
+                name: t.name.clone(),
+                type_name: t.type_name.clone(),
+                serialization_format: "cdr".into(),
+                offered_qos_profiles: t.offered_qos.clone(),
+                message_count: t.count,
+            })
+            .collect();
+        let file = StorageFileContents {
+            path: self.file_name.clone(),
+            topics,
+            time_range_ns: self.time_range_ns,
         };
-        let duration = Duration {
-            nanoseconds: end_ns - start_ns,
-        };
-        let message_count = self.topics.iter().map(|t| t.count).sum();
-        BagMetadata {
-            version: metadata::VERSION,
-            storage_identifier: StorageId::Mcap.as_str().to_owned(),
-            duration,
-            starting_time,
-            message_count,
-            topics_with_message_count: self
-                .topics
-                .iter()
-                .map(|t| TopicWithMessageCount {
-                    topic_metadata: TopicMetadata {
-                        name: t.name.clone(),
-                        type_name: t.type_name.clone(),
-                        serialization_format: "cdr".into(),
-                        offered_qos_profiles: OfferedQos::Profiles(
-                            serde_yaml_ng::from_str(&t.offered_qos)
-                                .expect("offered_qos() is a YAML list"),
-                        ),
-                        type_description_hash: String::new(),
-                    },
-                    message_count: t.count,
-                })
-                .collect(),
-            compression_format: String::new(),
-            compression_mode: String::new(),
-            relative_file_paths: vec![self.file_name.clone()],
-            files: vec![FileInformation {
-                path: self.file_name.clone(),
-                starting_time,
-                duration,
-                message_count,
-            }],
-            custom_data: None,
-            ros_distro: Some(ROS_DISTRO.into()),
-        }
+        BagMetadata::describe(StorageId::Mcap, &[file], Some(ROS_DISTRO.into()))
     }
 
     fn finish(mut self) -> Result<PathBuf, BagError> {
-        let yaml = self.metadata().to_yaml();
+        let metadata = self.metadata();
+        let yaml = metadata.to_yaml();
         // rosbag2 also embeds the metadata, so a lone .mcap file still describes its bag.
         let embedded = Metadata {
             name: "rosbag2".into(),
@@ -389,11 +368,7 @@ impl OpenBag {
             .into_inner()
             .map_err(|e| io_error(&path, e.into_error()))?;
         file.sync_all().map_err(|e| io_error(&path, e))?;
-        // Written whole, then renamed: a reader never sees half a metadata.yaml.
-        let staging = self.dir.join(format!("{}.partial", metadata::FILE_NAME));
-        std::fs::write(&staging, yaml).map_err(|e| io_error(&staging, e))?;
-        let final_path = self.dir.join(metadata::FILE_NAME);
-        std::fs::rename(&staging, &final_path).map_err(|e| io_error(&final_path, e))?;
+        metadata.write_to(&self.dir)?;
         Ok(self.dir)
     }
 }

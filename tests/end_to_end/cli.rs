@@ -239,3 +239,54 @@ fn enforced_security_without_the_enclave_refuses_to_start() {
         assert!(stderr.contains(expected), "{args:?}: {stderr}");
     }
 }
+
+/// SIGKILL mid-recording leaves an MCAP file with no summary, no footer and no
+/// `metadata.yaml`; `itx bag reindex` makes it a bag again holding every message of its
+/// complete chunks, which `itx info` and `itx replay` then read.
+#[test]
+fn a_recording_killed_mid_way_is_reindexed_and_read_to_its_last_complete_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = dir.path().join("killed");
+    let bag_arg = bag.to_str().unwrap();
+    let mut recording = Command::new(env!("CARGO_BIN_EXE_itx"))
+        .args(["simulate", "--seed", "3", "--duration", "60s", "--out", bag_arg])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let file = bag.join("killed_0.mcap");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(300);
+    while std::fs::metadata(&file).map_or(0, |m| m.len()) < 3_000_000 {
+        assert!(std::time::Instant::now() < deadline, "the recording wrote no chunks");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(recording.try_wait().unwrap().is_none(), "still recording when killed");
+    recording.kill().unwrap(); // SIGKILL
+    recording.wait().unwrap();
+
+    let cut = std::fs::read(&file).unwrap();
+    assert!(!cut.ends_with(mcap::MAGIC), "cut short: no footer");
+    let complete = mcap::MessageStream::new(&cut)
+        .unwrap()
+        .take_while(Result::is_ok)
+        .count();
+    assert!(complete > 0);
+    let refused = itx(&["info", bag_arg]);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("itx bag reindex"));
+
+    let reindexed = stdout(&itx(&["bag", "reindex", bag_arg]));
+    assert!(reindexed.contains(&format!("{complete} messages (cut short")), "{reindexed}");
+    assert_eq!(std::fs::read(bag.join("killed_0.mcap.damaged")).unwrap(), cut);
+    let info = stdout(&itx(&["info", bag_arg]));
+    assert!(info.contains(&format!("Messages:          {complete}\n")), "{info}");
+    let reader = interaction_transformer::bag::BagReader::open(&bag).unwrap();
+    let read: Vec<_> = reader.messages(None).collect::<Result<_, _>>().unwrap();
+    assert_eq!(read.len(), complete);
+    let sweeps = read.iter().filter(|m| &*m.topic == "/lidar/points").count();
+    let replay = stdout(&itx(&["replay", bag_arg]));
+    assert!(
+        replay.contains(&format!("{complete} messages, {sweeps} frames")),
+        "{replay}"
+    );
+}
