@@ -26,6 +26,9 @@
       input_queue_depth: 1024
       # The same queue's bound in memory [MiB], 1..65536.
       input_queue_max_mib: 256
+      # Largest DDS sample taken [MiB], 1..4095: a larger one is dropped while its fragments
+      # arrive, before memory is set aside for it.
+      max_sample_mib: 128
     # Tracking of the predicted actors across frames (ids in ~/output/actors, UUIDs in
     # ~/output/objects, ~/output/tracked_objects).
     tracker:

@@ -131,6 +131,9 @@ pub fn run_node_with(
             what: "start the async runtime",
             source,
         })?;
+    // Bounds what DDS reassembles from fragments before the node sees a sample (the patched
+    // RustDDS: vendor/PATCHES.md). Process-wide: the node owns its process.
+    ros2_client::dds::rustdds::set_max_fragmented_sample_bytes(settings.node.max_sample_mib << 20);
     let context = context_from_env(args.enclave.as_deref())?;
     let node_name = NodeName::new(&args.namespace, &args.node_name)
         .map_err(|e| DdsError::create(format!("node `{}`", args.fully_qualified_name()), e))?;

@@ -47,6 +47,9 @@ pub struct NodeConfig {
     pub input_queue_depth: usize,
     /// The same queue's bound in memory [MiB].
     pub input_queue_max_mib: usize,
+    /// Largest DDS sample taken [MiB]: a larger one is dropped while its fragments arrive,
+    /// before any memory is set aside for it.
+    pub max_sample_mib: usize,
 }
 
 impl Default for NodeConfig {
@@ -61,6 +64,7 @@ impl Default for NodeConfig {
             warn_period_s: 5.0,
             input_queue_depth: 1024,
             input_queue_max_mib: 256,
+            max_sample_mib: 128,
         }
     }
 }
@@ -96,6 +100,12 @@ impl NodeConfig {
             return Err(ConfigError::Invalid(format!(
                 "node.input_queue_max_mib = {}: expected 1 <= value <= 65536",
                 self.input_queue_max_mib
+            )));
+        }
+        if !(1..=4095).contains(&self.max_sample_mib) {
+            return Err(ConfigError::Invalid(format!(
+                "node.max_sample_mib = {}: expected 1 <= value <= 4095",
+                self.max_sample_mib
             )));
         }
         if self.cameras.len() > 16 {

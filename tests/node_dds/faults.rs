@@ -300,3 +300,30 @@ netns_test!(a_camera_flood_while_the_model_stalls_keeps_static_tf_and_the_map, d
     assert_eq!(counters.frontend.sweeps_without_transform, 0, "{counters:?}");
     assert!(counters.inputs_superseded >= 100, "the flood kept only newest images: {counters:?}");
 });
+
+netns_test!(a_sample_over_the_size_limit_is_dropped_before_it_is_reassembled, domain 56, {
+    let node = RunningNode::start(&["-p", "node.max_sample_mib:=1", "-p", "node.diagnostics_period_s:=0.2"]);
+    let mut probe = Probe::new("oversize_probe");
+    let processed =
+        probe.subscribe::<Float64Stamped>(&format!("{NODE}/debug/processing_time_ms"), reliable_qos(10));
+    let diagnostics = probe.subscribe::<DiagnosticArray>("/diagnostics", reliable_qos(10));
+    let sweeps = probe.publisher::<PointCloud2>(&format!("{NODE}/input/pointcloud"), reliable_qos(5));
+    let tf_pub = probe.publisher::<TFMessage>("/tf", reliable_qos(100));
+    assert!(!diagnostics.wait_for(Duration::from_secs(10), |r| !r.is_empty()).is_empty());
+    std::thread::sleep(Duration::from_millis(300));
+    for k in 0..10 {
+        let t = T0_NS + k * 50 * MS;
+        tf_pub.publish(tf("map", "base_link", t, &map_from_base(t))).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    // 2.4 MB, over the 1 MiB limit: its fragments are dropped on arrival.
+    sweeps.publish(cloud(T0_NS, "base_link", 200_000)).unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    // 240 kB, under it: taken.
+    sweeps.publish(cloud(T0_NS + 100 * MS, "base_link", 20_000)).unwrap();
+    let published = processed.wait_for(Duration::from_secs(10), |p| !p.is_empty());
+    let counters = node.stop();
+    assert_eq!(published.len(), 1, "{counters:?}");
+    assert_eq!(published[0].stamp, Time::from_nanos(T0_NS + 100 * MS));
+    assert_eq!(counters.frontend.sweeps_received, 1, "{counters:?}");
+});
