@@ -28,6 +28,8 @@ pub struct LatencyOptions {
     pub first_frame_timeout_s: f64,
     /// The SROS2 enclave to subscribe as when `ROS_SECURITY_ENABLE=true`.
     pub enclave: Option<String>,
+    /// Also report each window of this length [s] (a long watch, e.g. a soak run).
+    pub every_s: Option<f64>,
 }
 
 impl Default for LatencyOptions {
@@ -37,6 +39,7 @@ impl Default for LatencyOptions {
             duration_s: 30.0,
             first_frame_timeout_s: 60.0,
             enclave: None,
+            every_s: None,
         }
     }
 }
@@ -48,6 +51,9 @@ pub struct LatencyReport {
     /// Frames whose debug topics arrived.
     pub frames: u64,
     pub frames_per_s: f64,
+    /// The longest wait between two frames' `~/debug/processing_time_ms` [ms]: how long
+    /// the node's outputs stopped at worst.
+    pub max_frame_gap_ms: Option<f64>,
     /// `~/output/actors` messages received.
     pub actor_messages: u64,
     pub pipeline_latency: Option<Percentiles>,
@@ -57,6 +63,57 @@ pub struct LatencyReport {
     /// Sweeps replaced by a newer one before the worker got to them (newest wins), in the
     /// window, from `/diagnostics`; arrived = processed + superseded.
     pub sweeps_superseded: Option<u64>,
+    /// Sweeps skipped for want of a transform in the window, from `/diagnostics`.
+    pub sweeps_without_transform: Option<u64>,
+}
+
+/// One window's samples.
+struct Tally {
+    started: Instant,
+    pipeline_ms: Vec<f64>,
+    processing_ms: Vec<f64>,
+    actor_messages: u64,
+    max_gap: Option<Duration>,
+    counters: Option<(Counters, Counters)>,
+}
+
+impl Tally {
+    fn new(started: Instant) -> Self {
+        Self {
+            started,
+            pipeline_ms: Vec::new(),
+            processing_ms: Vec::new(),
+            actor_messages: 0,
+            max_gap: None,
+            counters: None,
+        }
+    }
+
+    fn counters(&mut self, now: Counters) {
+        let first = self.counters.map_or(now, |(first, _)| first);
+        self.counters = Some((first, now));
+    }
+
+    fn report(&self) -> LatencyReport {
+        let duration_s = self.started.elapsed().as_secs_f64();
+        let frames = self.pipeline_ms.len() as u64;
+        let window = |f: fn(&Counters) -> u64| {
+            self.counters
+                .map(|(first, last)| f(&last).saturating_sub(f(&first)))
+        };
+        LatencyReport {
+            duration_s,
+            frames,
+            frames_per_s: frames as f64 / duration_s.max(1e-9),
+            max_frame_gap_ms: self.max_gap.map(|g| g.as_secs_f64() * 1e3),
+            actor_messages: self.actor_messages,
+            pipeline_latency: Percentiles::of_ms(self.pipeline_ms.clone()),
+            processing_time: Percentiles::of_ms(self.processing_ms.clone()),
+            sweeps_processed: window(|c| c.sweeps_received),
+            sweeps_superseded: window(|c| c.sweeps_superseded),
+            sweeps_without_transform: window(|c| c.sweeps_without_transform),
+        }
+    }
 }
 
 impl LatencyReport {
@@ -87,10 +144,12 @@ impl LatencyReport {
 }
 
 /// Subscribes to the node's topics and measures until `duration_s` after the first frame (or
-/// `stop` returns true); an error when no frame came within `first_frame_timeout_s`.
+/// `stop` returns true), handing `on_window` a report of each `every_s` on the way; an error
+/// when no frame came within `first_frame_timeout_s`.
 pub fn measure(
     options: &LatencyOptions,
     stop: impl Fn() -> bool,
+    mut on_window: impl FnMut(&LatencyReport),
 ) -> Result<LatencyReport, DdsError> {
     let context = context_from_env(options.enclave.as_deref())?;
     let mut node = context
@@ -116,36 +175,47 @@ pub fn measure(
         create_subscription(&mut node, "/diagnostics", reliable_qos(10))?;
 
     let waiting_since = Instant::now();
-    let mut started: Option<Instant> = None;
-    let (mut pipeline_ms, mut processing_ms) = (Vec::new(), Vec::new());
-    let mut actor_messages = 0;
-    let (mut first_counters, mut last_counters) = (None, None);
+    // The whole run, and the current window when reporting every `every_s`.
+    let mut tallies: Option<(Tally, Tally)> = None;
+    let mut last_frame_at: Option<Instant> = None;
     loop {
         let mut idle = true;
+        let now = Instant::now();
         while let Ok(Some((sample, _))) = pipeline.take() {
-            started.get_or_insert_with(Instant::now);
-            pipeline_ms.push(sample.data);
+            let (run, window) = tallies.get_or_insert_with(|| (Tally::new(now), Tally::new(now)));
+            run.pipeline_ms.push(sample.data);
+            window.pipeline_ms.push(sample.data);
             idle = false;
         }
         while let Ok(Some((sample, _))) = processing.take() {
-            if started.is_some() {
-                processing_ms.push(sample.data);
+            if let Some((run, window)) = tallies.as_mut() {
+                if let Some(gap) = last_frame_at.map(|t| now - t) {
+                    for tally in [&mut *run, &mut *window] {
+                        tally.max_gap = Some(tally.max_gap.map_or(gap, |g| g.max(gap)));
+                    }
+                }
+                last_frame_at = Some(now);
+                run.processing_ms.push(sample.data);
+                window.processing_ms.push(sample.data);
             }
             idle = false;
         }
         while let Ok(Some(_)) = actors.take() {
-            actor_messages += u64::from(started.is_some());
+            if let Some((run, window)) = tallies.as_mut() {
+                run.actor_messages += 1;
+                window.actor_messages += 1;
+            }
             idle = false;
         }
         while let Ok(Some((report, _))) = diagnostics.take() {
             let counters = Counters::of(&report, base);
-            if started.is_some() {
-                first_counters.get_or_insert(counters);
-                last_counters = Some(counters);
+            if let Some((run, window)) = tallies.as_mut() {
+                run.counters(counters);
+                window.counters(counters);
             }
             idle = false;
         }
-        match started {
+        match &mut tallies {
             None if waiting_since.elapsed().as_secs_f64() > options.first_frame_timeout_s => {
                 return Err(DdsError::create(
                     format!("a latency report of {base}"),
@@ -155,7 +225,16 @@ pub fn measure(
                     ),
                 ))
             }
-            Some(t) if t.elapsed().as_secs_f64() >= options.duration_s => break,
+            Some((run, _)) if run.started.elapsed().as_secs_f64() >= options.duration_s => break,
+            Some((_, window)) if options
+                .every_s
+                .is_some_and(|s| window.started.elapsed().as_secs_f64() >= s) =>
+            {
+                on_window(&window.report());
+                let counters = window.counters.map(|(_, last)| last);
+                *window = Tally::new(Instant::now());
+                window.counters = counters.map(|c| (c, c));
+            }
             _ if stop() => break,
             _ => {}
         }
@@ -163,21 +242,7 @@ pub fn measure(
             std::thread::sleep(Duration::from_millis(1));
         }
     }
-    let duration_s = started.map_or(0.0, |t| t.elapsed().as_secs_f64());
-    let frames = pipeline_ms.len() as u64;
-    let window = |f: fn(&Counters) -> u64| {
-        Some(f(last_counters.as_ref()?).saturating_sub(f(first_counters.as_ref()?)))
-    };
-    Ok(LatencyReport {
-        duration_s,
-        frames,
-        frames_per_s: frames as f64 / duration_s.max(1e-9),
-        actor_messages,
-        pipeline_latency: Percentiles::of_ms(pipeline_ms),
-        processing_time: Percentiles::of_ms(processing_ms),
-        sweeps_processed: window(|c| c.sweeps_received),
-        sweeps_superseded: window(|c| c.sweeps_superseded),
-    })
+    Ok(tallies.map_or_else(|| Tally::new(Instant::now()).report(), |(run, _)| run.report()))
 }
 
 /// The node's counters a `/diagnostics` report carries (0 where a key is missing).
@@ -185,6 +250,7 @@ pub fn measure(
 struct Counters {
     sweeps_received: u64,
     sweeps_superseded: u64,
+    sweeps_without_transform: u64,
 }
 
 impl Counters {
@@ -203,6 +269,7 @@ impl Counters {
         Self {
             sweeps_received: value("sweeps_received"),
             sweeps_superseded: value("sweeps_superseded"),
+            sweeps_without_transform: value("sweeps_without_transform"),
         }
     }
 }

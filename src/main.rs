@@ -19,7 +19,7 @@ use interaction_transformer::metrics::EvalRegion;
 use interaction_transformer::node::{run_node, tracker_params};
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
-use interaction_transformer::player::{play_bag, PlayOptions};
+use interaction_transformer::player::{play_bag, FaultPlan, PlayOptions};
 use interaction_transformer::render::{render_scene, RenderConfig, SceneRender};
 use interaction_transformer::replay::harness::{self, HarnessOptions};
 use interaction_transformer::replay::replay_frames;
@@ -261,6 +261,10 @@ enum Command {
         /// Write the report as JSON here too.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Also print a JSON line with the report of each window of this many seconds (for a
+        /// long watch: a soak run).
+        #[arg(long)]
+        every: Option<f64>,
     },
     /// Run bags through the node's pipeline (front end, model, outputs) as fast as the machine
     /// goes; or, with `--publish`, play one onto DDS like `ros2 bag play`.
@@ -319,6 +323,11 @@ enum Command {
         /// (the node takes `--ros-args --enclave NAME`; see docs/security.md).
         #[arg(long, requires = "publish")]
         enclave: Option<String>,
+        /// With `--publish`: inject faults from this seed, for a soak run: camera topics silent
+        /// 4 s in every 20 s, maps dropped at random, TF copies 60 s ahead and back every 15 s,
+        /// a malformed sample every 2 s, a 24 MiB sample on the point-cloud topic every 60 s.
+        #[arg(long, requires = "publish")]
+        faults: Option<u64>,
     },
 }
 
@@ -837,15 +846,21 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             duration,
             enclave,
             json,
+            every,
         } => {
             let shutdown = ShutdownSignal::install()?;
             let options = LatencyOptions {
                 node,
                 duration_s: duration,
                 enclave,
+                every_s: every,
                 ..LatencyOptions::default()
             };
-            let report = latency::measure(&options, || shutdown.is_requested())?;
+            let print_window = |window: &latency::LatencyReport| match serde_json::to_string(window) {
+                Ok(line) => println!("{line}"),
+                Err(e) => tracing::warn!("window report: {e}"),
+            };
+            let report = latency::measure(&options, || shutdown.is_requested(), print_window)?;
             print!("{}", report.to_markdown());
             if let Some(path) = json {
                 std::fs::write(&path, serde_json::to_string_pretty(&report)?)?;
@@ -869,6 +884,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             clock,
             delay,
             enclave,
+            faults,
         } => {
             let shutdown = ShutdownSignal::install()?;
             if publish {
@@ -881,6 +897,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     clock,
                     delay_s: delay,
                     enclave,
+                    faults: faults.map(FaultPlan::soak),
                     ..PlayOptions::default()
                 };
                 let summary = play_bag(bag, &options, || shutdown.is_requested())?;
@@ -895,6 +912,9 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                         ""
                     }
                 );
+                if options.faults.is_some() {
+                    println!("faults injected: {}", serde_json::to_string(&summary.faults)?);
+                }
                 return Ok(());
             }
             let model = TrainedModel::load(&weights, &default_device())?;

@@ -527,3 +527,62 @@ mod tests {
         assert!(validate(&transform).is_ok());
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use crate::ros::msgs::builtin_interfaces::Time;
+    use crate::ros::msgs::geometry_msgs::{Quaternion, Transform, TransformStamped};
+    use crate::ros::msgs::std_msgs::Header;
+    use proptest::prelude::*;
+
+    const NAMES: [&str; 6] = ["map", "odom", "base_link", "lidar", "camera", "imu"];
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// Whatever is inserted (loops, re-parenting, static over dynamic, stamps in any order),
+        /// the tree keeps its frame and history limits and every frame reaches a root.
+        #[test]
+        fn the_buffer_stays_bounded_and_loop_free(
+            inserts in proptest::collection::vec((0..6usize, 0..6usize, any::<bool>(), 0i64..30), 1..60)
+        ) {
+            let config = TfConfig {
+                max_frames: 4,
+                max_samples_per_link: 5,
+                ..TfConfig::default()
+            };
+            let mut buffer = TfBuffer::new(config);
+            for (parent, child, is_static, t) in inserts {
+                let transform = TransformStamped {
+                    header: Header {
+                        stamp: Time::from_nanos(t * 100_000_000),
+                        frame_id: NAMES[parent].into(),
+                    },
+                    child_frame_id: NAMES[child].into(),
+                    transform: Transform {
+                        rotation: Quaternion { w: 1.0, ..Default::default() },
+                        ..Default::default()
+                    },
+                };
+                let message = TFMessage { transforms: vec![transform] };
+                let _ = buffer.insert_message(&message, is_static);
+                prop_assert!(buffer.links.len() <= 4);
+                for link in buffer.links.values() {
+                    if let History::Dynamic(samples) = &link.history {
+                        prop_assert!(!samples.is_empty() && samples.len() <= 5);
+                    }
+                }
+                for start in buffer.links.keys() {
+                    let mut frame = start.as_str();
+                    let mut steps = 0;
+                    while let Some(link) = buffer.links.get(frame) {
+                        frame = &link.parent;
+                        steps += 1;
+                        prop_assert!(steps <= buffer.links.len(), "{start} is on a loop");
+                    }
+                }
+            }
+        }
+    }
+}

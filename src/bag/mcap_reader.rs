@@ -14,6 +14,7 @@ use mcap::records::{op, Record};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use memmap2::Mmap;
 
+use super::mcap_lengths::{check_field_lengths, check_summary};
 use super::{BagError, BagMessage, TopicInfo, MAX_MESSAGE_BYTES};
 
 /// Opcode (1 byte) and length (8 bytes) before every record body.
@@ -64,6 +65,12 @@ impl McapFile {
         })
     }
 
+    /// The summary section, its records' field lengths checked before it is parsed.
+    pub fn summary(&self) -> Result<Option<mcap::Summary>, String> {
+        check_summary(&self.map)?;
+        mcap::Summary::read(&self.map).map_err(|e| e.to_string())
+    }
+
     /// The whole file.
     pub fn bytes(&self) -> &[u8] {
         &self.map
@@ -72,7 +79,7 @@ impl McapFile {
     /// Topics, counts and time range: from the summary, or by reading the whole file when the
     /// summary is missing or damaged (a file cut short by a crash).
     pub fn contents(&self) -> McapContents {
-        match mcap::Summary::read(&self.map) {
+        match self.summary() {
             Ok(Some(summary)) if summary.stats.is_some() => contents_of_summary(&summary),
             Ok(_) => self.scan(),
             Err(e) => {
@@ -110,7 +117,7 @@ impl McapFile {
 
     /// Messages of the topics in `filter` (all when `None`), in log-time order.
     pub fn messages(&self, filter: Option<Arc<HashSet<String>>>) -> McapMessages {
-        let horizon = match mcap::Summary::read(&self.map) {
+        let horizon = match self.summary() {
             Ok(Some(summary)) => ChunkHorizon::from_summary(&summary),
             _ => ChunkHorizon::default(),
         };
@@ -336,11 +343,15 @@ impl McapMessages {
         let body = &rest[RECORD_PREFIX_LEN..end];
         self.offset += end;
         match opcode {
-            op::CHUNK => self.read_chunk(offset, &rest[..end]),
+            op::CHUNK => {
+                check_field_lengths(opcode, body).map_err(|reason| self.corrupt(offset, reason))?;
+                self.read_chunk(offset, &rest[..end])
+            }
             op::SCHEMA | op::CHANNEL | op::MESSAGE => {
                 if claimed > MAX_MESSAGE_BYTES {
                     return Err(self.too_large(claimed));
                 }
+                check_field_lengths(opcode, body).map_err(|reason| self.corrupt(offset, reason))?;
                 let record = mcap::parse_record(opcode, body).map_err(|e| self.mcap(offset, e))?;
                 self.take(record)
                     .map_err(|reason| self.corrupt(offset, reason))
@@ -379,6 +390,9 @@ impl McapMessages {
                     unread = &unread[n..];
                 }
                 LinearReadEvent::Record { data, opcode } => {
+                    check_field_lengths(opcode, data).map_err(|reason| {
+                        self.corrupt(offset, format!("in chunk: {reason}"))
+                    })?;
                     let record =
                         mcap::parse_record(opcode, data).map_err(|e| self.mcap(offset, e))?;
                     self.take(record)

@@ -7,6 +7,7 @@
 //! byte offset (MCAP) or message id (sqlite), after every message before it was delivered.
 
 mod info;
+mod mcap_lengths;
 mod mcap_reader;
 mod merge;
 mod metadata;

@@ -95,7 +95,7 @@ pub fn reindex(dir: &Path) -> Result<Vec<ReindexedFile>, BagError> {
 fn recover_mcap(path: &Path) -> Result<Option<PathBuf>, BagError> {
     let file = McapFile::open(path)?;
     let bytes = file.bytes();
-    let whole = bytes.ends_with(mcap::MAGIC) && matches!(mcap::Summary::read(bytes), Ok(Some(_)));
+    let whole = bytes.ends_with(mcap::MAGIC) && matches!(file.summary(), Ok(Some(_)));
     if whole {
         return Ok(None);
     }

@@ -54,6 +54,10 @@ impl SqliteFile {
         // and the damage is reported when a query reaches it. The connection is read-only.
         conn.pragma_update(None, "writable_schema", true)
             .map_err(sqlite)?;
+        // SQLite's defensive mode would undo the above; short of it, a hostile file's schema
+        // (views, triggers, defaults) may not call functions with side effects.
+        conn.pragma_update(None, "trusted_schema", false)
+            .map_err(sqlite)?;
         let tables: i64 = conn
             .query_row(
                 "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name IN ('messages', 'topics')",

@@ -22,9 +22,11 @@ netns_test!(the_latency_probe_measures_every_frame_the_node_publishes, domain 54
         // The synthetic bag's 20 sweeps at half speed last 4 s; measure past its end.
         duration_s: 6.0,
         first_frame_timeout_s: 20.0,
+        every_s: Some(2.0),
         ..LatencyOptions::default()
     };
-    let report = measure(&options, || false).unwrap();
+    let mut windows = Vec::new();
+    let report = measure(&options, || false, |w| windows.push(w.clone())).unwrap();
     player.join().unwrap();
     let counters = node.stop();
     assert_eq!(counters.frames_published, 20, "{counters:?}");
@@ -39,4 +41,10 @@ netns_test!(the_latency_probe_measures_every_frame_the_node_publishes, domain 54
     assert_eq!(report.actor_messages, 0);
     assert!(report.sweeps_processed.is_some(), "{report:?}");
     assert!(report.to_markdown().contains("`~/debug/pipeline_latency_ms`"));
+    // Two whole 2 s windows; frames at ~5 Hz, so the outputs never stopped for a second.
+    assert_eq!(windows.len(), 2, "{windows:?}");
+    assert!(windows.iter().map(|w| w.frames).sum::<u64>() <= report.frames);
+    let first_gap_ms = windows[0].max_frame_gap_ms.expect("frames in the first window");
+    assert!((50.0..1000.0).contains(&first_gap_ms), "{windows:?}");
+    assert!(report.max_frame_gap_ms.is_some_and(|g| g >= first_gap_ms));
 });

@@ -212,6 +212,39 @@ fn absurd_record_lengths_are_errors_not_allocations() {
     );
 }
 
+/// The offset of the first record with `opcode` in the summary section (found by fuzzing:
+/// the `mcap` parser reserved what a summary record's inner lengths claimed).
+fn summary_record(bytes: &[u8], opcode: u8) -> usize {
+    let footer = bytes.len() - mcap::MAGIC.len() - 29;
+    let mut at = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().unwrap()) as usize;
+    while bytes[at] != opcode {
+        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        assert!(at < footer, "no record {opcode:#04x} in the summary");
+    }
+    at
+}
+
+#[test]
+fn lengths_claimed_inside_summary_records_are_checked_before_parsing() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = cloud_bag(dir.path());
+    let original = std::fs::read(mcap_path(&bag)).unwrap();
+    // A schema whose name claims 4 GiB; a channel whose topic claims 3 GiB.
+    for (opcode, field_at) in [(0x03u8, 2usize), (0x04, 4)] {
+        let mut bytes = original.clone();
+        let at = summary_record(&bytes, opcode) + 9 + field_at;
+        bytes[at..at + 4].copy_from_slice(&(u32::MAX - (opcode as u32) * (1 << 28)).to_le_bytes());
+        std::fs::write(mcap_path(&bag), &bytes).unwrap();
+        // The summary is taken for damaged and the file read whole: every message is there.
+        let file = bag.join("clouds_0.mcap");
+        let reader = BagReader::open(&file).unwrap();
+        assert_eq!(reader.topics()[0].message_count, CLOUDS as u64);
+        let (messages, error) = drain(&reader);
+        assert!(error.is_none(), "{error:?}");
+        assert_eq!(times(&messages), all_times());
+    }
+}
+
 /// The tables of a rosbag2 sqlite3 file (storage schema 4, as Jazzy and rosbags write it).
 const ROSBAG2_SQLITE_SCHEMA: &str = "
     CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
@@ -336,4 +369,20 @@ fn missing_files_and_non_bags_are_refused_at_open() {
         BagReader::open(&fake),
         Err(BagError::Corrupt { offset: 0, .. })
     ));
+}
+
+/// The inputs `scripts/fuzz.sh` found (`docs/fuzzing.md`): mutated small bags whose summary
+/// records claim gigabytes inside (a schema's name, a channel's metadata). Read under the
+/// capped allocator of this test binary, they end in an error or a scan, not an allocation.
+#[test]
+fn fuzzer_found_mcap_files_are_read_without_huge_allocations() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/sensors/fuzz_regressions");
+    let mut files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    assert_eq!(files.len(), 2);
+    for file in files {
+        if let Ok(reader) = BagReader::open(&file) {
+            let _ = drain(&reader);
+        }
+    }
 }

@@ -7,6 +7,8 @@
 //! recorded; without one, `/tf_static` and maps are latched (reliable, transient local, deep
 //! enough for every message of the topic) and everything else is reliable and volatile.
 
+mod faults;
+
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -19,6 +21,8 @@ use serde::ser::{Serialize, SerializeTuple, Serializer};
 use serde_yaml_ng::Value;
 use thiserror::Error;
 use tracing::{info, warn};
+
+pub use faults::{FaultCounts, FaultPlan};
 
 use crate::bag::{BagError, BagReader, TopicInfo};
 use crate::ros::dds::{context_from_env, create_topic, DdsError};
@@ -52,6 +56,8 @@ pub struct PlayOptions {
     /// The SROS2 enclave of the player's participant, used when `ROS_SECURITY_ENABLE=true`
     /// (`ROS_SECURITY_ENCLAVE_OVERRIDE` wins, as in ROS 2; `/` when neither is given).
     pub enclave: Option<String>,
+    /// Inject these faults (a soak run).
+    pub faults: Option<FaultPlan>,
 }
 
 impl Default for PlayOptions {
@@ -63,6 +69,7 @@ impl Default for PlayOptions {
             clock_rate_hz: 40.0,
             delay_s: 0.0,
             enclave: None,
+            faults: None,
         }
     }
 }
@@ -76,6 +83,8 @@ pub struct PlaySummary {
     /// Times the bag was played to its end.
     pub passes: u64,
     pub stopped_early: bool,
+    /// Faults injected ([`PlayOptions::faults`]).
+    pub faults: FaultCounts,
 }
 
 /// Errors that prevent or end playback.
@@ -244,6 +253,8 @@ pub fn play_bag(
         return Ok(summary);
     };
     let clock_period = Duration::from_secs_f64(1.0 / options.clock_rate_hz);
+    let mut faults = options.faults.clone().map(faults::FaultInjector::new);
+    let played_since = Instant::now();
     loop {
         let wall_start = Instant::now();
         let bag_time_at = |now: Instant| {
@@ -281,12 +292,24 @@ pub fn play_bag(
                 summary.messages_skipped += 1;
                 continue;
             }
-            match publisher.publish(RawCdr(message.data)) {
-                Ok(()) => summary.messages_published += 1,
-                Err(e) => {
-                    warn!(topic = &*message.topic, "publish failed: {e}");
-                    summary.messages_skipped += 1;
+            let samples = match faults.as_mut() {
+                Some(faults) => {
+                    let elapsed_s = played_since.elapsed().as_secs_f64();
+                    faults.apply(&message.type_name, message.data, elapsed_s)
                 }
+                None => vec![message.data],
+            };
+            for sample in samples {
+                match publisher.publish(RawCdr(sample)) {
+                    Ok(()) => summary.messages_published += 1,
+                    Err(e) => {
+                        warn!(topic = &*message.topic, "publish failed: {e}");
+                        summary.messages_skipped += 1;
+                    }
+                }
+            }
+            if let Some(faults) = &faults {
+                summary.faults = faults.counts();
             }
         }
         summary.passes += 1;

@@ -1,0 +1,248 @@
+//! Writes the seed corpora, `fuzz/corpus/<target>/seed-*`, from what the repository ships: the
+//! first messages of every topic of the bundled bags (CDR as recorded, the compressed images'
+//! streams, small bags rewritten from them), the bags' `metadata.yaml`, the parameter files
+//! and the committed model config. Seeds are rewritten under the same names on every run, so
+//! what the fuzzer adds to a corpus stays.
+//!
+//! Usage: `seeds REPO_ROOT` (default: the parent of this package).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use interaction_transformer::bag::{BagMessage, BagReader, BagWriter};
+use interaction_transformer::ros::cdr;
+use interaction_transformer::ros::msgs::grid_map_msgs::GridMap;
+use interaction_transformer::ros::msgs::sensor_msgs::{CameraInfo, CompressedImage, PointCloud2};
+use interaction_transformer::ros::msgs::RosMessage;
+use interaction_transformer_fuzz::check::{COMPRESSED_FORMATS, INPUT_TYPES};
+// Linked for the coverage callbacks the instrumented crates call; this program defines its
+// own `main`, so libFuzzer's driver is not pulled in.
+use libfuzzer_sys as _;
+
+/// Messages kept per topic and bag.
+const PER_TOPIC: usize = 2;
+/// Points kept of the one real sweep: a full one (700 KB) would slow every input of the
+/// target down to the pace of its largest seed.
+const REAL_POINTS: u32 = 1024;
+/// Points kept of every other sweep: a real layout in a few KiB.
+const THIN_POINTS: u32 = 64;
+/// Cells kept along each side of a map.
+const MAP_CELLS: usize = 32;
+/// Bytes kept of a real MCAP file for the seed of a bag cut short.
+const CUT_MCAP_BYTES: usize = 64 << 10;
+/// Bytes kept of the committed weights (the whole file is 2 MB; its start is the header).
+const WEIGHTS_PREFIX_BYTES: usize = 4 << 10;
+
+type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
+
+fn main() -> Result<()> {
+    let root = std::env::args().nth(1).map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join(".."),
+        PathBuf::from,
+    );
+    let corpus = Corpus(root.join("fuzz/corpus"));
+    let mut bags = sorted_entries(&root.join("bags"))?;
+    bags.retain(|p| p.is_dir());
+    for (b, bag) in bags.iter().enumerate() {
+        let messages = first_messages(bag)?;
+        seed_messages(&corpus, b, &messages)?;
+        seed_bags(&corpus, b, bag, &messages)?;
+    }
+    for (i, file) in sorted_entries(&root.join("params"))?.iter().enumerate() {
+        let mut seed = std::fs::read(file)?;
+        // One seed with a command line, to show the fuzzer the argument part.
+        if i == 0 {
+            seed.extend_from_slice(b"\0-r\0__ns:=/perception\0-r\0~/input/pointcloud:=/lidar/points\0-p\0bev.max_sweeps:=3");
+        }
+        corpus.write("ros_params", &format!("seed-{i}"), &seed)?;
+    }
+    let weights = root.join("weights/compact");
+    let config = std::fs::read(weights.join("config.json"))?;
+    let model = std::fs::read(weights.join("model.bpk"))?;
+    for (name, weights) in [
+        ("empty", &[][..]),
+        ("prefix", &model[..WEIGHTS_PREFIX_BYTES]),
+    ] {
+        corpus.write(
+            "model_weights",
+            &format!("seed-{name}"),
+            &[&config[..], &b"\0"[..], weights].concat(),
+        )?;
+    }
+    // The structured targets start from libFuzzer's own inputs.
+    for target in ["point_cloud", "tf_buffer", "sqlite_bag"] {
+        std::fs::create_dir_all(corpus.0.join(target))?;
+    }
+    Ok(())
+}
+
+struct Corpus(PathBuf);
+
+impl Corpus {
+    fn write(&self, target: &str, name: &str, bytes: &[u8]) -> Result<()> {
+        let dir = self.0.join(target);
+        std::fs::create_dir_all(&dir)?;
+        std::fs::write(dir.join(name), bytes)?;
+        Ok(())
+    }
+}
+
+fn sorted_entries(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut entries = std::fs::read_dir(dir)?
+        .map(|e| e.map(|e| e.path()))
+        .collect::<std::io::Result<Vec<_>>>()?;
+    entries.sort();
+    Ok(entries)
+}
+
+/// The first [`PER_TOPIC`] messages of each topic, in log-time order.
+fn first_messages(bag: &Path) -> Result<Vec<BagMessage>> {
+    let mut per_topic = BTreeMap::<String, usize>::new();
+    let mut kept = vec![];
+    for message in BagReader::open(bag)?.messages(None) {
+        let message = message?;
+        let count = per_topic.entry(message.topic.to_string()).or_default();
+        if *count < PER_TOPIC {
+            *count += 1;
+            kept.push(message);
+        }
+    }
+    Ok(kept)
+}
+
+/// A sweep cut to its first `points` points, as one row: the same fields and encoding.
+fn thinned(cloud: &[u8], points: u32) -> Result<Vec<u8>> {
+    let mut msg: PointCloud2 = cdr::decode(cloud)?;
+    msg.width = msg.width.min(points);
+    msg.height = msg.height.min(1);
+    msg.row_step = msg.width * msg.point_step;
+    msg.data.truncate((msg.row_step * msg.height) as usize);
+    Ok(cdr::encode(&msg)?)
+}
+
+/// A map cut to its first [`MAP_CELLS`]² cells (the whole map is megabytes): the same layers,
+/// resolution and column-major layout, unwrapped (start indices 0).
+fn cropped(map: &[u8]) -> Result<Vec<u8>> {
+    let mut msg: GridMap = cdr::decode(map)?;
+    let resolution = msg.info.resolution;
+    let rows = (msg.info.length_x / resolution).round() as usize;
+    let cols = (msg.info.length_y / resolution).round() as usize;
+    let (kept_rows, kept_cols) = (rows.min(MAP_CELLS), cols.min(MAP_CELLS));
+    msg.info.length_x = kept_rows as f64 * resolution;
+    msg.info.length_y = kept_cols as f64 * resolution;
+    (msg.outer_start_index, msg.inner_start_index) = (0, 0);
+    for layer in &mut msg.data {
+        let offset = layer.layout.data_offset as usize;
+        layer.data = (0..kept_cols)
+            .flat_map(|c| (0..kept_rows).map(move |r| offset + c * rows + r))
+            .map(|i| layer.data.get(i).copied().unwrap_or(f32::NAN))
+            .collect();
+        layer.layout.data_offset = 0;
+        let sizes = [(kept_cols, kept_rows * kept_cols), (kept_rows, kept_rows)];
+        for (dim, (size, stride)) in layer.layout.dim.iter_mut().zip(sizes) {
+            (dim.size, dim.stride) = (size as u32, stride as u32);
+        }
+    }
+    Ok(cdr::encode(&msg)?)
+}
+
+/// The CDR, camera and map seeds of bag number `b`. The first sweep of the first bag is kept
+/// at [`REAL_POINTS`], every other one thinned to [`THIN_POINTS`]; maps are cropped.
+fn seed_messages(corpus: &Corpus, b: usize, messages: &[BagMessage]) -> Result<()> {
+    for (m, message) in messages.iter().enumerate() {
+        let name = format!("seed-{b}-{m}");
+        let type_name = &*message.type_name;
+        let Some(selector) = INPUT_TYPES.iter().position(|t| t == &type_name) else {
+            continue;
+        };
+        let data = if type_name == PointCloud2::TYPE_NAME {
+            let real = b == 0 && m == first_cloud(messages);
+            thinned(&message.data, if real { REAL_POINTS } else { THIN_POINTS })?
+        } else if type_name == GridMap::TYPE_NAME {
+            cropped(&message.data)?
+        } else {
+            message.data.clone()
+        };
+        corpus.write(
+            "cdr_messages",
+            &name,
+            &[&[selector as u8][..], &data[..]].concat(),
+        )?;
+        if type_name == CompressedImage::TYPE_NAME {
+            let image: CompressedImage = message.decode()?;
+            let format = COMPRESSED_FORMATS
+                .iter()
+                .position(|f| *f == image.format)
+                .unwrap_or(0);
+            corpus.write(
+                "camera",
+                &name,
+                &[&[0, format as u8][..], &image.data[..]].concat(),
+            )?;
+        } else if type_name == CameraInfo::TYPE_NAME {
+            corpus.write("camera", &name, &[&[2][..], &data[..]].concat())?;
+        } else if type_name == GridMap::TYPE_NAME {
+            corpus.write("map_raster", &name, &[&[0][..], &data[..]].concat())?;
+        }
+    }
+    Ok(())
+}
+
+fn first_cloud(messages: &[BagMessage]) -> usize {
+    messages
+        .iter()
+        .position(|m| &*m.type_name == PointCloud2::TYPE_NAME)
+        .unwrap_or(usize::MAX)
+}
+
+/// The MCAP and metadata seeds of bag number `b`: a small bag rewritten from its messages
+/// (sweeps thinned, maps cropped), the start of the real file, and both `metadata.yaml`s.
+fn seed_bags(corpus: &Corpus, b: usize, bag: &Path, messages: &[BagMessage]) -> Result<()> {
+    let dir = std::env::temp_dir().join(format!("itx-fuzz-seeds-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut writer = BagWriter::create(&dir)?;
+    for message in messages {
+        let data = if &*message.type_name == PointCloud2::TYPE_NAME {
+            thinned(&message.data, THIN_POINTS)?
+        } else if &*message.type_name == GridMap::TYPE_NAME {
+            cropped(&message.data)?
+        } else {
+            message.data.clone()
+        };
+        writer.write_raw(
+            &message.topic,
+            &message.type_name,
+            message.log_time_ns,
+            &data,
+        )?;
+    }
+    let written = writer.finish()?;
+    let small = BagReader::open(&written)?.info().files[0].0.clone();
+    corpus.write(
+        "mcap_bag",
+        &format!("seed-{b}-small"),
+        &std::fs::read(small)?,
+    )?;
+    corpus.write(
+        "bag_metadata",
+        &format!("seed-{b}-small"),
+        &std::fs::read(written.join("metadata.yaml"))?,
+    )?;
+    std::fs::remove_dir_all(&dir)?;
+    corpus.write(
+        "bag_metadata",
+        &format!("seed-{b}"),
+        &std::fs::read(bag.join("metadata.yaml"))?,
+    )?;
+    for file in sorted_entries(bag)? {
+        if file.extension().is_some_and(|e| e == "mcap") {
+            let mcap = std::fs::read(&file)?;
+            corpus.write(
+                "mcap_bag",
+                &format!("seed-{b}-cut"),
+                &mcap[..mcap.len().min(CUT_MCAP_BYTES)],
+            )?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,139 @@
+//! The length prefixes inside MCAP records, checked against the record that holds them before
+//! the `mcap` crate parses it: its parser sets aside whatever a prefix claims (up to 4 GiB)
+//! before reading a byte, so a few bytes of a damaged or hostile file could claim gigabytes.
+//! Field layouts follow the MCAP specification (records whose fields are all fixed-size, and
+//! message data, which runs to the record's end, need no check).
+
+use mcap::records::op;
+
+/// One field of a record, as laid out on disk.
+#[derive(Clone, Copy)]
+enum Field {
+    /// Fixed-size integers, this many bytes in all.
+    Fixed(usize),
+    /// A `u32` byte length, then that many bytes (strings and byte arrays).
+    Prefixed,
+    /// A `u32` byte length, then pairs of prefixed strings filling it.
+    StringMap,
+}
+
+/// Checks that every length prefix in the body of a record of `opcode` fits inside the body.
+pub(crate) fn check_field_lengths(opcode: u8, body: &[u8]) -> Result<(), String> {
+    use Field::*;
+    let fields: &[Field] = match opcode {
+        op::SCHEMA => &[Fixed(2), Prefixed, Prefixed, Prefixed],
+        op::CHANNEL => &[Fixed(4), Prefixed, Prefixed, StringMap],
+        // The compression name; the records after it have a u64 length, bounded by the reader.
+        op::CHUNK => &[Fixed(28), Prefixed],
+        op::CHUNK_INDEX => &[Fixed(32), Prefixed, Fixed(8), Prefixed, Fixed(16)],
+        op::ATTACHMENT_INDEX => &[Fixed(40), Prefixed, Prefixed],
+        op::STATISTICS => &[Fixed(42), Prefixed],
+        op::METADATA => &[Prefixed, StringMap],
+        op::METADATA_INDEX => &[Fixed(16), Prefixed],
+        _ => return Ok(()),
+    };
+    let mut rest = body;
+    for field in fields {
+        rest = match field {
+            Fixed(n) => rest
+                .get(*n..)
+                .ok_or_else(|| format!("record (opcode {opcode:#04x}) of {} bytes is too short", body.len()))?,
+            Prefixed => prefixed(opcode, rest)?.1,
+            StringMap => {
+                let (mut pairs, after) = prefixed(opcode, rest)?;
+                while !pairs.is_empty() {
+                    pairs = prefixed(opcode, prefixed(opcode, pairs)?.1)?.1;
+                }
+                after
+            }
+        };
+    }
+    Ok(())
+}
+
+/// Splits a `u32`-length-prefixed field off the front of `bytes`: (field, the rest).
+fn prefixed(opcode: u8, bytes: &[u8]) -> Result<(&[u8], &[u8]), String> {
+    let (len, rest) = bytes
+        .split_first_chunk::<4>()
+        .ok_or_else(|| format!("record (opcode {opcode:#04x}) ends inside a length"))?;
+    let len = u32::from_le_bytes(*len) as usize;
+    if len > rest.len() {
+        return Err(format!(
+            "a field of a record (opcode {opcode:#04x}) claims {len} bytes; {} are left",
+            rest.len()
+        ));
+    }
+    Ok(rest.split_at(len))
+}
+
+/// Checks every record of the summary section, between the offset the footer gives and the
+/// footer; `Err` when one claims more than it holds (or the footer is unreadable).
+pub(crate) fn check_summary(file: &[u8]) -> Result<(), String> {
+    const FOOTER_BYTES: usize = 1 + 8 + 20;
+    let footer_at = file
+        .len()
+        .checked_sub(mcap::MAGIC.len() + FOOTER_BYTES)
+        .ok_or("too short for a footer")?;
+    let footer = &file[footer_at..footer_at + FOOTER_BYTES];
+    if footer[0] != op::FOOTER {
+        return Err("no footer record before the closing magic".into());
+    }
+    let summary_start = u64::from_le_bytes(footer[9..17].try_into().expect("8 bytes"));
+    if summary_start == 0 {
+        return Ok(()); // no summary
+    }
+    let mut rest = usize::try_from(summary_start)
+        .ok()
+        .and_then(|start| file.get(start..footer_at))
+        .ok_or_else(|| format!("the summary starts at {summary_start}, past the footer"))?;
+    while let Some((&opcode, after)) = rest.split_first() {
+        let (len, after) = after
+            .split_first_chunk::<8>()
+            .ok_or("the summary ends inside a record header")?;
+        let len = u64::from_le_bytes(*len);
+        let body = usize::try_from(len)
+            .ok()
+            .and_then(|len| after.get(..len))
+            .ok_or_else(|| format!("a summary record claims {len} bytes; {} are left", after.len()))?;
+        check_field_lengths(opcode, body)?;
+        rest = &after[body.len()..];
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn string(s: &str) -> Vec<u8> {
+        let mut out = (s.len() as u32).to_le_bytes().to_vec();
+        out.extend_from_slice(s.as_bytes());
+        out
+    }
+
+    #[test]
+    fn lengths_inside_the_record_pass_and_lengths_past_it_fail() {
+        let mut schema = vec![1, 0];
+        schema.extend(string("pkg/msg/T"));
+        schema.extend(string("ros2msg"));
+        schema.extend(string("int32 a"));
+        assert_eq!(check_field_lengths(op::SCHEMA, &schema), Ok(()));
+        // The data's length claims 4 GiB.
+        let at = schema.len() - 4 - 7;
+        schema[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(check_field_lengths(op::SCHEMA, &schema).unwrap_err().contains("4294967295"));
+
+        let mut channel = vec![1, 0, 1, 0];
+        channel.extend(string("/t"));
+        channel.extend(string("cdr"));
+        let pairs = [string("k"), string("v")].concat();
+        channel.extend((pairs.len() as u32).to_le_bytes());
+        channel.extend(&pairs);
+        assert_eq!(check_field_lengths(op::CHANNEL, &channel), Ok(()));
+        // A key inside the map claims more than the map holds.
+        let key_at = channel.len() - pairs.len();
+        channel[key_at..key_at + 4].copy_from_slice(&1000u32.to_le_bytes());
+        assert!(check_field_lengths(op::CHANNEL, &channel).is_err());
+        assert!(check_field_lengths(op::SCHEMA, &[1]).is_err(), "too short");
+    }
+}
