@@ -226,9 +226,10 @@ pub fn measure(
                 ))
             }
             Some((run, _)) if run.started.elapsed().as_secs_f64() >= options.duration_s => break,
-            Some((_, window)) if options
-                .every_s
-                .is_some_and(|s| window.started.elapsed().as_secs_f64() >= s) =>
+            Some((_, window))
+                if options
+                    .every_s
+                    .is_some_and(|s| window.started.elapsed().as_secs_f64() >= s) =>
             {
                 on_window(&window.report());
                 let counters = window.counters.map(|(_, last)| last);
@@ -242,7 +243,10 @@ pub fn measure(
             std::thread::sleep(Duration::from_millis(1));
         }
     }
-    Ok(tallies.map_or_else(|| Tally::new(Instant::now()).report(), |(run, _)| run.report()))
+    Ok(tallies.map_or_else(
+        || Tally::new(Instant::now()).report(),
+        |(run, _)| run.report(),
+    ))
 }
 
 /// The node's counters a `/diagnostics` report carries (0 where a key is missing).

@@ -451,9 +451,16 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
         } => {
             for file in interaction_transformer::bag::reindex(&bag)? {
                 let repaired = file.damaged_original.map_or(String::new(), |original| {
-                    format!(" (cut short: rewritten, original kept as {})", original.display())
+                    format!(
+                        " (cut short: rewritten, original kept as {})",
+                        original.display()
+                    )
                 });
-                println!("{}: {} messages{repaired}", file.path.display(), file.message_count);
+                println!(
+                    "{}: {} messages{repaired}",
+                    file.path.display(),
+                    file.message_count
+                );
             }
             println!("wrote {}", bag.join("metadata.yaml").display());
         }
@@ -856,7 +863,8 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 every_s: every,
                 ..LatencyOptions::default()
             };
-            let print_window = |window: &latency::LatencyReport| match serde_json::to_string(window) {
+            let print_window = |window: &latency::LatencyReport| match serde_json::to_string(window)
+            {
                 Ok(line) => println!("{line}"),
                 Err(e) => tracing::warn!("window report: {e}"),
             };
@@ -913,7 +921,10 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     }
                 );
                 if options.faults.is_some() {
-                    println!("faults injected: {}", serde_json::to_string(&summary.faults)?);
+                    println!(
+                        "faults injected: {}",
+                        serde_json::to_string(&summary.faults)?
+                    );
                 }
                 return Ok(());
             }

@@ -35,9 +35,12 @@ pub(crate) fn check_field_lengths(opcode: u8, body: &[u8]) -> Result<(), String>
     let mut rest = body;
     for field in fields {
         rest = match field {
-            Fixed(n) => rest
-                .get(*n..)
-                .ok_or_else(|| format!("record (opcode {opcode:#04x}) of {} bytes is too short", body.len()))?,
+            Fixed(n) => rest.get(*n..).ok_or_else(|| {
+                format!(
+                    "record (opcode {opcode:#04x}) of {} bytes is too short",
+                    body.len()
+                )
+            })?,
             Prefixed => prefixed(opcode, rest)?.1,
             StringMap => {
                 let (mut pairs, after) = prefixed(opcode, rest)?;
@@ -94,7 +97,12 @@ pub(crate) fn check_summary(file: &[u8]) -> Result<(), String> {
         let body = usize::try_from(len)
             .ok()
             .and_then(|len| after.get(..len))
-            .ok_or_else(|| format!("a summary record claims {len} bytes; {} are left", after.len()))?;
+            .ok_or_else(|| {
+                format!(
+                    "a summary record claims {len} bytes; {} are left",
+                    after.len()
+                )
+            })?;
         check_field_lengths(opcode, body)?;
         rest = &after[body.len()..];
     }
@@ -121,7 +129,9 @@ mod tests {
         // The data's length claims 4 GiB.
         let at = schema.len() - 4 - 7;
         schema[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
-        assert!(check_field_lengths(op::SCHEMA, &schema).unwrap_err().contains("4294967295"));
+        assert!(check_field_lengths(op::SCHEMA, &schema)
+            .unwrap_err()
+            .contains("4294967295"));
 
         let mut channel = vec![1, 0, 1, 0];
         channel.extend(string("/t"));

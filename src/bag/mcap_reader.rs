@@ -390,9 +390,8 @@ impl McapMessages {
                     unread = &unread[n..];
                 }
                 LinearReadEvent::Record { data, opcode } => {
-                    check_field_lengths(opcode, data).map_err(|reason| {
-                        self.corrupt(offset, format!("in chunk: {reason}"))
-                    })?;
+                    check_field_lengths(opcode, data)
+                        .map_err(|reason| self.corrupt(offset, format!("in chunk: {reason}")))?;
                     let record =
                         mcap::parse_record(opcode, data).map_err(|e| self.mcap(offset, e))?;
                     self.take(record)
@@ -550,7 +549,10 @@ mod tests {
             assert_eq!(times, (1_000..1_100).collect::<Vec<_>>());
             still_reading
         };
-        assert!(!first_while_reading(MAX_REORDER_BYTES), "held back to the end");
+        assert!(
+            !first_while_reading(MAX_REORDER_BYTES),
+            "held back to the end"
+        );
         assert!(first_while_reading(1_000), "let go past 1000 bytes");
     }
 }

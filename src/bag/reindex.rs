@@ -48,7 +48,11 @@ pub fn reindex(dir: &Path) -> Result<Vec<ReindexedFile>, BagError> {
     }
     files.sort_by(|a, b| a.0.cmp(&b.0));
     let storage = match files.first() {
-        None => return Err(BagError::NotABag { path: dir.to_owned() }),
+        None => {
+            return Err(BagError::NotABag {
+                path: dir.to_owned(),
+            })
+        }
         Some(&(_, storage)) => storage,
     };
     if let Some((other, _)) = files.iter().find(|(_, s)| *s != storage) {
@@ -79,7 +83,10 @@ pub fn reindex(dir: &Path) -> Result<Vec<ReindexedFile>, BagError> {
             message_count: topics.iter().map(|t| t.message_count).sum(),
             damaged_original,
         });
-        let name = path.file_name().and_then(|n| n.to_str()).expect("listed by extension");
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .expect("listed by extension");
         contents.push(StorageFileContents {
             path: name.to_owned(),
             topics,
@@ -119,13 +126,10 @@ fn recover_mcap(path: &Path) -> Result<Option<PathBuf>, BagError> {
         writer.write(&message).map_err(mcap_error)?;
     }
     writer.finish().map_err(mcap_error)?;
-    let out = writer
-        .into_inner()
-        .into_inner()
-        .map_err(|e| BagError::Io {
-            path: staging.clone(),
-            source: e.into_error(),
-        })?;
+    let out = writer.into_inner().into_inner().map_err(|e| BagError::Io {
+        path: staging.clone(),
+        source: e.into_error(),
+    })?;
     out.sync_all().map_err(io(&staging))?;
     drop(file);
     let damaged = path.with_extension("mcap.damaged");

@@ -100,7 +100,10 @@ impl<S: Queued, W> Inbox<S, W> {
     pub fn push_state(&self, update: S) {
         let mut shared = self.lock();
         if let Some(key) = update.key() {
-            let older = shared.state.iter().position(|s| s.key().as_ref() == Some(&key));
+            let older = shared
+                .state
+                .iter()
+                .position(|s| s.key().as_ref() == Some(&key));
             if let Some(index) = older {
                 shared.remove(index);
                 shared.drops.state_superseded += 1;
@@ -239,13 +242,24 @@ mod tests {
         }
         let batch = inbox.wait(Instant::now());
         assert_eq!(ids(&batch)[..2], [1, 2], "{:?}", batch.state);
-        assert!(ids(&batch).contains(&299), "the newest image survives: {:?}", batch.state);
+        assert!(
+            ids(&batch).contains(&299),
+            "the newest image survives: {:?}",
+            batch.state
+        );
         let bytes: usize = batch.state.iter().map(|u| u.3).sum();
         assert!(batch.state.len() <= 6 && bytes <= 200, "{:?}", batch.state);
         let drops = inbox.drops();
-        assert!(drops.state_superseded > 0 && drops.state_overflow > 0, "{drops:?}");
+        assert!(
+            drops.state_superseded > 0 && drops.state_overflow > 0,
+            "{drops:?}"
+        );
         let dropped = drops.state_superseded + drops.state_overflow;
-        assert_eq!(batch.state.len() as u64 + dropped, 402, "every update is taken or counted");
+        assert_eq!(
+            batch.state.len() as u64 + dropped,
+            402,
+            "every update is taken or counted"
+        );
         // The queue's byte count starts again from zero once taken.
         inbox.push_state(Update(7, None, false, 100));
         assert_eq!(ids(&inbox.wait(Instant::now())), vec![7]);

@@ -60,7 +60,13 @@ impl Queued for StateUpdate {
     }
 
     fn is_latched(&self) -> bool {
-        matches!(self, Self::Tf { is_static: true, .. } | Self::Map(_))
+        matches!(
+            self,
+            Self::Tf {
+                is_static: true,
+                ..
+            } | Self::Map(_)
+        )
     }
 
     fn size_bytes(&self) -> usize {
@@ -75,9 +81,10 @@ impl Queued for StateUpdate {
                     .map(|t| FIXED + t.header.frame_id.len() + t.child_frame_id.len())
                     .sum(),
                 Self::Map(map) => {
-                    let layers = map.data.iter().map(|layer| {
-                        FIXED + 4 * layer.data.len() + layer.layout.dim.len() * FIXED
-                    });
+                    let layers = map
+                        .data
+                        .iter()
+                        .map(|layer| FIXED + 4 * layer.data.len() + layer.layout.dim.len() * FIXED);
                     layers.sum::<usize>() + strings(&map.layers) + strings(&map.basic_layers)
                 }
                 Self::Camera { message, .. } => match message {

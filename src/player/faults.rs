@@ -96,8 +96,12 @@ impl FaultInjector {
     /// the message and faults.
     pub fn apply(&mut self, type_name: &str, data: Vec<u8>, elapsed_s: f64) -> Vec<Vec<u8>> {
         let plan = self.plan.clone();
-        let is_camera = [Image::TYPE_NAME, CompressedImage::TYPE_NAME, CameraInfo::TYPE_NAME]
-            .contains(&type_name);
+        let is_camera = [
+            Image::TYPE_NAME,
+            CompressedImage::TYPE_NAME,
+            CameraInfo::TYPE_NAME,
+        ]
+        .contains(&type_name);
         let is_map = [GridMap::TYPE_NAME, OccupancyGrid::TYPE_NAME].contains(&type_name);
         let camera_silent =
             is_camera && elapsed_s % plan.camera_dropout_every_s < plan.camera_dropout_s;
@@ -110,7 +114,11 @@ impl FaultInjector {
         }
         if type_name == TFMessage::TYPE_NAME && elapsed_s >= self.next_tf_jump_s {
             self.next_tf_jump_s += plan.tf_jump_every_s;
-            let shift_s = if self.jump_ahead { plan.tf_jump_s } else { -plan.tf_jump_s };
+            let shift_s = if self.jump_ahead {
+                plan.tf_jump_s
+            } else {
+                -plan.tf_jump_s
+            };
             if let Ok(mut tf) = cdr::decode::<TFMessage>(&data) {
                 for t in &mut tf.transforms {
                     let ns = t.header.stamp.as_nanos() + (shift_s * 1e9) as i64;
@@ -180,13 +188,22 @@ mod tests {
     fn the_plan_drops_cameras_jumps_tf_and_adds_bad_samples_on_schedule() {
         let mut faults = FaultInjector::new(FaultPlan::soak(7));
         // Cameras are silent for the first 4 s of every 20 s.
-        assert!(faults.apply(Image::TYPE_NAME, vec![0, 1, 0, 0], 1.0).is_empty());
-        assert_eq!(faults.apply(Image::TYPE_NAME, vec![0, 1, 0, 0], 1.9).len(), 0);
+        assert!(faults
+            .apply(Image::TYPE_NAME, vec![0, 1, 0, 0], 1.0)
+            .is_empty());
+        assert_eq!(
+            faults.apply(Image::TYPE_NAME, vec![0, 1, 0, 0], 1.9).len(),
+            0
+        );
         // At 15 s a TF copy 60 s ahead, then (at 30 s) one 60 s back; a malformed sample too.
         let t0 = 1_000_000_000_000;
         let ahead = faults.apply(TFMessage::TYPE_NAME, tf_at(t0), 15.0);
         assert_eq!(ahead.len(), 3, "original, jump, malformed");
-        let stamp = |bytes: &[u8]| cdr::decode::<TFMessage>(bytes).unwrap().transforms[0].header.stamp;
+        let stamp = |bytes: &[u8]| {
+            cdr::decode::<TFMessage>(bytes).unwrap().transforms[0]
+                .header
+                .stamp
+        };
         assert_eq!(stamp(&ahead[1]), Time::from_nanos(t0 + 60_000_000_000));
         let back = faults.apply(TFMessage::TYPE_NAME, tf_at(t0), 30.0);
         assert_eq!(stamp(&back[1]), Time::from_nanos(t0 - 60_000_000_000));
@@ -195,7 +212,11 @@ mod tests {
         let cloud = faults.apply(PointCloud2::TYPE_NAME, vec![0, 1, 0, 0, 9], 60.0);
         assert_eq!(cloud.last().unwrap().len(), 24 << 20);
         let counts = faults.counts();
-        assert_eq!((counts.dropped, counts.tf_jumps, counts.oversized), (2, 2, 1), "{counts:?}");
+        assert_eq!(
+            (counts.dropped, counts.tf_jumps, counts.oversized),
+            (2, 2, 1),
+            "{counts:?}"
+        );
         assert!(counts.malformed >= 2);
     }
 }

@@ -249,7 +249,15 @@ fn a_recording_killed_mid_way_is_reindexed_and_read_to_its_last_complete_chunk()
     let bag = dir.path().join("killed");
     let bag_arg = bag.to_str().unwrap();
     let mut recording = Command::new(env!("CARGO_BIN_EXE_itx"))
-        .args(["simulate", "--seed", "3", "--duration", "60s", "--out", bag_arg])
+        .args([
+            "simulate",
+            "--seed",
+            "3",
+            "--duration",
+            "60s",
+            "--out",
+            bag_arg,
+        ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -257,10 +265,16 @@ fn a_recording_killed_mid_way_is_reindexed_and_read_to_its_last_complete_chunk()
     let file = bag.join("killed_0.mcap");
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(300);
     while std::fs::metadata(&file).map_or(0, |m| m.len()) < 3_000_000 {
-        assert!(std::time::Instant::now() < deadline, "the recording wrote no chunks");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the recording wrote no chunks"
+        );
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
-    assert!(recording.try_wait().unwrap().is_none(), "still recording when killed");
+    assert!(
+        recording.try_wait().unwrap().is_none(),
+        "still recording when killed"
+    );
     recording.kill().unwrap(); // SIGKILL
     recording.wait().unwrap();
 
@@ -276,10 +290,19 @@ fn a_recording_killed_mid_way_is_reindexed_and_read_to_its_last_complete_chunk()
     assert!(String::from_utf8_lossy(&refused.stderr).contains("itx bag reindex"));
 
     let reindexed = stdout(&itx(&["bag", "reindex", bag_arg]));
-    assert!(reindexed.contains(&format!("{complete} messages (cut short")), "{reindexed}");
-    assert_eq!(std::fs::read(bag.join("killed_0.mcap.damaged")).unwrap(), cut);
+    assert!(
+        reindexed.contains(&format!("{complete} messages (cut short")),
+        "{reindexed}"
+    );
+    assert_eq!(
+        std::fs::read(bag.join("killed_0.mcap.damaged")).unwrap(),
+        cut
+    );
     let info = stdout(&itx(&["info", bag_arg]));
-    assert!(info.contains(&format!("Messages:          {complete}\n")), "{info}");
+    assert!(
+        info.contains(&format!("Messages:          {complete}\n")),
+        "{info}"
+    );
     let reader = interaction_transformer::bag::BagReader::open(&bag).unwrap();
     let read: Vec<_> = reader.messages(None).collect::<Result<_, _>>().unwrap();
     assert_eq!(read.len(), complete);

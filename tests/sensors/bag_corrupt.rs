@@ -232,16 +232,21 @@ fn lengths_claimed_inside_summary_records_are_checked_before_parsing() {
     // A schema whose name claims 4 GiB; a channel whose topic claims 3 GiB.
     for (opcode, field_at) in [(0x03u8, 2usize), (0x04, 4)] {
         let mut bytes = original.clone();
-        let at = summary_record(&bytes, opcode) + 9 + field_at;
+        let record = summary_record(&bytes, opcode);
+        let at = record + 9 + field_at;
         bytes[at..at + 4].copy_from_slice(&(u32::MAX - (opcode as u32) * (1 << 28)).to_le_bytes());
         std::fs::write(mcap_path(&bag), &bytes).unwrap();
-        // The summary is taken for damaged and the file read whole: every message is there.
+        // The summary is taken for damaged and the file read whole: every message, then the
+        // damaged record, by its offset.
         let file = bag.join("clouds_0.mcap");
         let reader = BagReader::open(&file).unwrap();
         assert_eq!(reader.topics()[0].message_count, CLOUDS as u64);
         let (messages, error) = drain(&reader);
-        assert!(error.is_none(), "{error:?}");
         assert_eq!(times(&messages), all_times());
+        assert!(
+            matches!(error, Some(BagError::Corrupt { offset, .. }) if offset == record as u64),
+            "{error:?}"
+        );
     }
 }
 
@@ -377,7 +382,10 @@ fn missing_files_and_non_bags_are_refused_at_open() {
 #[test]
 fn fuzzer_found_mcap_files_are_read_without_huge_allocations() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/sensors/fuzz_regressions");
-    let mut files: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     files.sort();
     assert_eq!(files.len(), 2);
     for file in files {

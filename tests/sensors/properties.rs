@@ -97,7 +97,10 @@ fn clouds() -> impl Strategy<Value = PointCloud2> {
         (0u32..64, datatype.clone(), 0u32..64, datatype.clone()),
         (0u32..64, datatype.clone(), 0u32..64, datatype),
         (0u32..40, 0u32..6, 0u32..200, 0u32..2),
-        (any::<bool>(), proptest::collection::vec(any::<u8>(), 0..4096)),
+        (
+            any::<bool>(),
+            proptest::collection::vec(any::<u8>(), 0..4096),
+        ),
     )
         .prop_map(
             |((x, tx, y, ty), (z, tz, i, ti), (point_step, width, row_pad, height), (be, data))| {
