@@ -35,7 +35,7 @@ const IDENTITY_TOLERANCE_RAD: f64 = 1e-6;
 impl MapRaster {
     /// Decodes the `elevation`, `road` and `lane` layers of a GridMap; see the module docs for
     /// the conventions. `road` and `lane` must lie in [0, 1] (NaN, no data, reads as 0);
-    /// `elevation` must be finite or NaN (no ground).
+    /// `elevation` must be within ±100 km or NaN (no ground).
     pub fn from_grid_map(msg: &GridMap) -> Result<Self, MapError> {
         let frame_id = frame_id_of(&msg.header)?;
         let info = &msg.info;
@@ -211,7 +211,7 @@ impl Buffer {
                         value: value.into(),
                         index: offset + ((j + self.inner) % cols) * rows + buffer_row,
                         allowed: if is_elevation {
-                            "finite heights or NaN"
+                            "heights within ±100 km or NaN"
                         } else {
                             "[0, 1] or NaN"
                         },
@@ -223,10 +223,15 @@ impl Buffer {
     }
 }
 
-/// A stored cell value: elevation finite or NaN; road/lane in [0, 1], NaN read as 0.
+/// Highest elevation taken, either way [m]: far past any road on Earth, and small enough that
+/// interpolating between two cells can never overflow (a fuzzer found ±3e38 turning into ∞).
+const MAX_ELEVATION_M: f32 = 1e5;
+
+/// A stored cell value: elevation within ±[`MAX_ELEVATION_M`] or NaN; road/lane in [0, 1], NaN
+/// read as 0.
 fn checked_value(is_elevation: bool, value: f32) -> Option<f32> {
     match (is_elevation, value) {
-        (true, v) if v.is_nan() || v.is_finite() => Some(v),
+        (true, v) if v.is_nan() || v.abs() <= MAX_ELEVATION_M => Some(v),
         (false, v) if v.is_nan() => Some(0.0),
         (false, v) if (0.0..=1.0).contains(&v) => Some(v),
         _ => None,

@@ -137,7 +137,11 @@ impl MapRaster {
                     for (c, value) in ground_row.iter_mut().enumerate() {
                         if let Some(height_m) = sampler.sample(&start, c as f64) {
                             let centre_z_m = row_z_m + per_col.z * c as f64;
-                            *value = ((f64::from(height_m) - centre_z_m) / up_z) as f32;
+                            let ground_m = ((f64::from(height_m) - centre_z_m) / up_z) as f32;
+                            // A pose far above the map leaves no ground in f32's range.
+                            if ground_m.is_finite() {
+                                *value = ground_m;
+                            }
                         }
                     }
                 }

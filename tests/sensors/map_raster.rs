@@ -466,6 +466,13 @@ fn bad_grid_maps_are_typed_errors() {
     check(m, |e| {
         matches!(e, MapError::ValueOutOfRange { index: 100, .. })
     });
+    // Found by fuzzing (docs/fuzzing.md): finite heights near f32::MAX overflowed to an
+    // infinite ground height when interpolated; heights past ±100 km are refused.
+    let mut m = sloped_map();
+    m.data[0].data[100] = 3e38;
+    check(m, |e| {
+        matches!(e, MapError::ValueOutOfRange { index: 100, .. })
+    });
 }
 
 #[test]
