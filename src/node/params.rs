@@ -90,24 +90,18 @@ impl NodeConfig {
                 self.camera_tolerance_s
             )));
         }
-        if !(1..=100_000).contains(&self.input_queue_depth) {
-            return Err(ConfigError::Invalid(format!(
-                "node.input_queue_depth = {}: expected 1 <= value <= 100000",
-                self.input_queue_depth
-            )));
-        }
-        if !(1..=65_536).contains(&self.input_queue_max_mib) {
-            return Err(ConfigError::Invalid(format!(
-                "node.input_queue_max_mib = {}: expected 1 <= value <= 65536",
-                self.input_queue_max_mib
-            )));
-        }
-        if !(1..=4095).contains(&self.max_sample_mib) {
-            return Err(ConfigError::Invalid(format!(
-                "node.max_sample_mib = {}: expected 1 <= value <= 4095",
-                self.max_sample_mib
-            )));
-        }
+        let count = |key: &str, value: usize, high: usize| {
+            if (1..=high).contains(&value) {
+                Ok(())
+            } else {
+                Err(ConfigError::Invalid(format!(
+                    "node.{key} = {value}: expected 1 <= value <= {high}"
+                )))
+            }
+        };
+        count("input_queue_depth", self.input_queue_depth, 100_000)?;
+        count("input_queue_max_mib", self.input_queue_max_mib, 65_536)?;
+        count("max_sample_mib", self.max_sample_mib, 4095)?;
         if self.cameras.len() > 16 {
             return Err(ConfigError::Invalid(format!(
                 "node.cameras has {} entries: expected at most 16",

@@ -18,7 +18,7 @@ use crate::ros::msgs::tf2_msgs::TFMessage;
 use crate::ros::msgs::RosMessage;
 
 /// When and how often each fault happens.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FaultPlan {
     pub seed: u64,
     /// Camera messages are dropped for `camera_dropout_s` out of every this many seconds.
@@ -95,7 +95,7 @@ impl FaultInjector {
     /// of `type_name` with body `data`, `elapsed_s` into the playback: none, the message, or
     /// the message and faults.
     pub fn apply(&mut self, type_name: &str, data: Vec<u8>, elapsed_s: f64) -> Vec<Vec<u8>> {
-        let plan = self.plan.clone();
+        let plan = self.plan;
         let is_camera = [
             Image::TYPE_NAME,
             CompressedImage::TYPE_NAME,

@@ -253,7 +253,7 @@ pub fn play_bag(
         return Ok(summary);
     };
     let clock_period = Duration::from_secs_f64(1.0 / options.clock_rate_hz);
-    let mut faults = options.faults.clone().map(faults::FaultInjector::new);
+    let mut faults = options.faults.map(faults::FaultInjector::new);
     let played_since = Instant::now();
     loop {
         let wall_start = Instant::now();
