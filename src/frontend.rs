@@ -96,6 +96,8 @@ pub struct BevFrame<'a> {
     pub stamp_ns: i64,
     pub tensor: &'a BevTensor,
     pub stats: VoxelizeStats,
+    /// Points of the newest sweep as decoded.
+    pub newest_sweep_points: usize,
     pub sweeps_used: usize,
     pub map_used: bool,
     /// Pose of `base_link` at `stamp_ns` in the sweeps' fixed frame (`map`): where the tracker
@@ -209,6 +211,7 @@ impl Frontend {
             FrontendError::from(e)
         })?;
         let stamp_ns = decoded.points.stamp_ns;
+        let newest_sweep_points = decoded.points.xyz_m.len();
         match self.sweeps.push(decoded.points, &self.tf) {
             Ok(PushOutcome::Added) => {}
             Ok(PushOutcome::ClearedAfterTimeJump { .. }) => self.counters.time_jumps_back += 1,
@@ -237,6 +240,7 @@ impl Frontend {
             stamp_ns,
             tensor: &self.tensor,
             stats,
+            newest_sweep_points,
             sweeps_used: inputs.len(),
             map_used: map_layers.is_some(),
             fixed_from_base: self.sweeps.fixed_from_base(),

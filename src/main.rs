@@ -26,7 +26,7 @@ use interaction_transformer::replay::replay_frames;
 use interaction_transformer::replay::sources::{self, score_sources};
 use interaction_transformer::ros::args::NodeArgs;
 use interaction_transformer::shutdown::ShutdownSignal;
-use interaction_transformer::sim::{record_scenario, SimConfig, Split};
+use interaction_transformer::sim::{record_scenario, LidarModel, SimConfig, Split};
 use interaction_transformer::train::{self, RunOptions, TrainConfig};
 use tracing_subscriber::EnvFilter;
 
@@ -81,6 +81,13 @@ enum Command {
         /// zstd level of the MCAP chunks (1–22; 19 for bags to ship).
         #[arg(long, default_value_t = 3)]
         zstd_level: u32,
+        /// The LiDAR's beam table: hdl32e (the default, nuScenes), hdl64e (KITTI), vlp32c,
+        /// vlp16, os1_64, os1_128, pandar40p.
+        #[arg(long)]
+        lidar: Option<LidarModel>,
+        /// The LiDAR's height above the ground under `base_link` [m] (default 1.84).
+        #[arg(long)]
+        lidar_height_m: Option<f64>,
     },
     /// Convert a recorded dataset into a bag with the simulator's topics.
     Convert {
@@ -545,13 +552,21 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             duration,
             out,
             zstd_level,
+            lidar,
+            lidar_height_m,
         } => {
             let shutdown = ShutdownSignal::install()?;
-            let config = SimConfig {
+            let mut config = SimConfig {
                 seed,
                 duration_s: duration,
                 ..SimConfig::default()
             };
+            if let Some(model) = lidar {
+                config.lidar = model.apply(&config.lidar);
+            }
+            if let Some(height_m) = lidar_height_m {
+                config.lidar.mount_xyz_m[2] = height_m;
+            }
             let bar = ProgressBar::new(1000).with_style(ProgressStyle::with_template(
                 "{spinner} simulating [{bar:40}] {percent}% {elapsed} (eta {eta})",
             )?);

@@ -5,7 +5,7 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -21,6 +21,8 @@ pub struct SweepConfig {
     pub fixed_frame: String,
     /// The vehicle frame the sweeps are compensated into.
     pub base_frame: String,
+    /// Returns from the ego vehicle itself, removed from each sweep when it arrives.
+    pub ego_crop: EgoCrop,
 }
 
 impl Default for SweepConfig {
@@ -28,7 +30,46 @@ impl Default for SweepConfig {
         Self {
             fixed_frame: "map".into(),
             base_frame: "base_link".into(),
+            ego_crop: EgoCrop::default(),
         }
+    }
+}
+
+/// A box in `base_link` whose points are dropped, as Autoware's crop-box filter removes the
+/// vehicle's own body (roof rack, mirrors, a trailer) before they read as an obstacle. Applied
+/// to each sweep in `base_link` at that sweep's stamp, before motion compensation, so the
+/// body is removed from the older sweeps too, wherever the ego has moved since. Empty (all
+/// zero, the default) keeps every point. [m]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EgoCrop {
+    pub min_x_m: f64,
+    pub max_x_m: f64,
+    pub min_y_m: f64,
+    pub max_y_m: f64,
+    pub min_z_m: f64,
+    pub max_z_m: f64,
+}
+
+impl EgoCrop {
+    fn is_empty(&self) -> bool {
+        !(self.min_x_m < self.max_x_m && self.min_y_m < self.max_y_m && self.min_z_m < self.max_z_m)
+    }
+
+    /// Drops the points of `points` (in the sensor frame, `base_from_sensor` placing them)
+    /// that fall inside the box, with their per-point fields.
+    fn apply(&self, points: &mut Points, base_from_sensor: &Isometry3<f64>) {
+        if self.is_empty() {
+            return;
+        }
+        let base_from_sensor: Isometry3<f32> = base_from_sensor.cast();
+        let inside = |p: &[f32; 3]| {
+            let q = base_from_sensor * Point3::from(*p);
+            (self.min_x_m as f32..=self.max_x_m as f32).contains(&q.x)
+                && (self.min_y_m as f32..=self.max_y_m as f32).contains(&q.y)
+                && (self.min_z_m as f32..=self.max_z_m as f32).contains(&q.z)
+        };
+        points.retain(|p| !inside(p));
     }
 }
 
@@ -89,7 +130,7 @@ impl SweepBuffer {
 
     /// Adds the newest sweep, looking up its pose at its own stamp. On a transform error the
     /// buffer is left as it was.
-    pub fn push(&mut self, points: Points, tf: &TfBuffer) -> Result<PushOutcome, SweepError> {
+    pub fn push(&mut self, mut points: Points, tf: &TfBuffer) -> Result<PushOutcome, SweepError> {
         let stamp_ns = points.stamp_ns;
         let transform_error = |source| SweepError::Transform {
             stamp_ns,
@@ -102,6 +143,9 @@ impl SweepBuffer {
         let base_from_fixed = tf
             .lookup(&self.config.base_frame, &self.config.fixed_frame, stamp_ns)
             .map_err(transform_error)?;
+        self.config
+            .ego_crop
+            .apply(&mut points, &(base_from_fixed * fixed_from_sensor));
         let outcome = match self.newest_stamp_ns() {
             Some(previous) if stamp_ns == previous => {
                 return Err(SweepError::DuplicateStamp { stamp_ns })

@@ -14,6 +14,7 @@ mod error;
 mod fixed_recall;
 mod matching;
 mod report;
+mod sensor_figures;
 pub mod tracking;
 
 pub use breakdown::{
@@ -26,6 +27,7 @@ pub use report::{
     ApAtIou, AtRecall, CollisionRate, Displacement, ProtocolReport, RecallMetrics, RecallReport,
     Report,
 };
+pub use sensor_figures::{RangeFigures, SensorFigures, SensorFiguresReport};
 
 use crate::boxes::BevBox;
 use crate::model::labels::FUTURE_STEP_S;

@@ -39,6 +39,27 @@ pub struct Points {
     pub time_offset_s: Option<Vec<f32>>,
 }
 
+impl Points {
+    /// Keeps the points whose position `keep` accepts, with their intensity, ring and time.
+    pub fn retain(&mut self, keep: impl Fn(&[f32; 3]) -> bool) {
+        let kept: Vec<bool> = self.xyz_m.iter().map(keep).collect();
+        fn filter<T>(values: &mut Vec<T>, kept: &[bool]) {
+            let mut k = kept.iter();
+            values.retain(|_| *k.next().unwrap_or(&true));
+        }
+        filter(&mut self.xyz_m, &kept);
+        if let Some(v) = self.intensity.as_mut() {
+            filter(v, &kept);
+        }
+        if let Some(v) = self.ring.as_mut() {
+            filter(v, &kept);
+        }
+        if let Some(v) = self.time_offset_s.as_mut() {
+            filter(v, &kept);
+        }
+    }
+}
+
 /// Upper bounds on what a single cloud may claim, checked before allocating.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PointCloudLimits {

@@ -33,7 +33,7 @@ use crate::metrics::tracking::{
 };
 use crate::metrics::{
     Breakdown, BreakdownConfig, BreakdownReport, EvalActor, EvalConfig, Evaluator, LabelledFrame,
-    LabelledObject, MetricsError, Report,
+    LabelledObject, MetricsError, Report, SensorFigures, SensorFiguresReport,
 };
 use crate::model::ActorForecast;
 use crate::pipeline::{
@@ -122,6 +122,8 @@ pub struct HarnessSummary {
     pub unmatched_ground_truth: u64,
     pub report: Option<Report>,
     pub breakdown: Option<BreakdownReport>,
+    /// Points per sweep and per judged vehicle, to set beside other sensors and the simulator.
+    pub sensor: Option<SensorFiguresReport>,
     /// The published track ids scored against the labels' (CLEAR-MOT, each bag a sequence).
     pub tracking: Option<TrackingSummary>,
     pub recorded: Option<PathBuf>,
@@ -178,6 +180,7 @@ pub fn run(
         pending_frames: BTreeMap::new(),
         pending_truth: BTreeMap::new(),
         breakdown: Breakdown::default(),
+        sensor: SensorFigures::default(),
         evaluator: Evaluator::default(),
         tracking: TrackingEvaluator::new(TrackingConfig::default()),
         bar: progress_bar(options.progress, sweeps_total),
@@ -233,6 +236,7 @@ pub fn run(
     if options.evaluate {
         summary.report = Some(state.evaluator.report(&EvalConfig::default())?);
         summary.breakdown = Some(state.breakdown.report(&options.breakdown)?);
+        summary.sensor = state.sensor.report();
         summary.tracking = Some(state.tracking.report());
     }
     if let Some(recorder) = state.recorder {
@@ -258,6 +262,7 @@ struct Harness<'a> {
     pending_truth: BTreeMap<i64, FrameTruth>,
     evaluator: Evaluator,
     breakdown: Breakdown,
+    sensor: SensorFigures,
     tracking: TrackingEvaluator,
     bar: ProgressBar,
     summary: HarnessSummary,
@@ -397,6 +402,11 @@ impl Harness<'_> {
             })
             .collect();
         self.tracking.add_frame(&vehicles, &hypotheses);
+        let distances = vehicles.iter().map(|a| {
+            let d = a.bbox.x_m.hypot(a.bbox.y_m);
+            (d, a.num_lidar_points)
+        });
+        self.sensor.add(pending.sweep_points, distances);
         let frame = frame_eval(&forecasts, vehicles);
         self.pending_frames.remove(&stamp_ns);
         self.pending_truth.remove(&stamp_ns);
@@ -496,6 +506,7 @@ impl ReplaySink for Harness<'_> {
                 PendingFrame {
                     forecasts: prediction.forecasts,
                     track_ids,
+                    sweep_points: frame.newest_sweep_points,
                 },
             );
             self.try_evaluate(frame.stamp_ns);
@@ -532,6 +543,7 @@ impl ReplaySink for Harness<'_> {
 struct PendingFrame {
     forecasts: Vec<ActorForecast>,
     track_ids: Vec<u32>,
+    sweep_points: usize,
 }
 
 /// One frame's labelled objects, and which of them are vehicles (the detector's classes).
@@ -609,6 +621,9 @@ impl fmt::Display for HarnessSummary {
             }
             if let Some(tracking) = &self.tracking {
                 write!(f, "\n{tracking}")?;
+            }
+            if let Some(sensor) = &self.sensor {
+                write!(f, "\n{sensor}")?;
             }
         }
         if self.stopped_early {

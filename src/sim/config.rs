@@ -122,11 +122,14 @@ impl SimConfig {
             (16..=8192).contains(&l.columns),
             "must be in [16, 8192]",
         )?;
+        let e = &l.elevations_deg;
         check(
-            "lidar.beams",
-            l.beams as f64,
-            (2..=256).contains(&l.beams),
-            "must be in [2, 256]",
+            "lidar.elevations_deg",
+            e.len() as f64,
+            (2..=256).contains(&e.len())
+                && e.iter().all(|d| d.is_finite() && d.abs() < 90.0)
+                && e.windows(2).all(|w| w[0] < w[1]),
+            "2 to 256 beams, ascending, within ±90°",
         )?;
         check(
             "lidar.max_range_m",
@@ -135,12 +138,21 @@ impl SimConfig {
             "must exceed min_range_m, at most 300",
         )?;
         check(
-            "lidar.elevation",
-            l.max_elevation_deg - l.min_elevation_deg,
-            l.max_elevation_deg > l.min_elevation_deg
-                && l.min_elevation_deg > -90.0
-                && l.max_elevation_deg < 90.0,
-            "min < max within ±90°",
+            "lidar.mount_rpy_rad",
+            l.mount_rpy_rad.iter().fold(0.0, |m: f64, a| m.max(a.abs())),
+            l.mount_rpy_rad
+                .iter()
+                .all(|a| a.abs() <= std::f64::consts::PI),
+            "each angle within ±π",
+        )?;
+        check(
+            "lidar.mount_xyz_m",
+            l.mount_xyz_m[2],
+            l.mount_xyz_m
+                .iter()
+                .all(|v| v.is_finite() && v.abs() <= 10.0)
+                && l.mount_xyz_m[2] > 0.0,
+            "within 10 m of base_link, above the ground",
         )?;
         check(
             "lidar.range_noise_m",
@@ -294,6 +306,12 @@ mod tests {
         bad(|c| c.start_stamp_ns = -1, "start_stamp_ns");
         bad(|c| c.tf_hz = 30.0, "tf_hz");
         bad(|c| c.lidar.columns = 10_000_000, "lidar.columns");
+        bad(
+            |c| c.lidar.elevations_deg = vec![1.0, -1.0],
+            "lidar.elevations_deg",
+        );
+        bad(|c| c.lidar.mount_rpy_rad[1] = 4.0, "lidar.mount_rpy_rad");
+        bad(|c| c.lidar.mount_xyz_m[2] = -1.0, "lidar.mount_xyz_m");
         bad(
             |c| c.lidar.range_noise_m = f64::INFINITY,
             "lidar.range_noise_m",

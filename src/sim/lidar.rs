@@ -1,5 +1,6 @@
-//! A spinning LiDAR modelled on the nuScenes roof sensor (Velodyne HDL-32E): 32 beams from
-//! −30.67° to +10.67°, 20 Hz, ~0.33° azimuth step, 2 cm range noise, random dropout, and a
+//! A spinning LiDAR, by default the nuScenes roof sensor (Velodyne HDL-32E: 32 beams from
+//! −30.67° to +10.67°, 20 Hz, ~0.33° azimuth step; other sensors' beam tables are in
+//! [`super::sensors`]), with 2 cm range noise, random dropout, and a
 //! return-strength model (reflectivity × incidence / range²) that loses dark or grazing
 //! surfaces far away, so the useful range is ~70 m. Each azimuth column is fired at its own time
 //! from the pose the sensor has then (rolling shutter); points are in the sensor frame `lidar`
@@ -11,6 +12,7 @@ use rand::Rng;
 
 use super::noise::gaussian;
 use super::scene::{Owner, Scene};
+use super::sensors::LidarModel;
 use crate::pointcloud::encode::{encode_point_cloud, CloudFields, PointRecord};
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::std_msgs::Header;
@@ -21,33 +23,33 @@ pub struct LidarConfig {
     pub rate_hz: f64,
     /// Azimuth columns per revolution (1084 ≈ 0.332°).
     pub columns: usize,
-    pub beams: usize,
-    pub min_elevation_deg: f64,
-    pub max_elevation_deg: f64,
+    /// Beam elevations [deg], ascending: ring 0 is the lowest beam.
+    pub elevations_deg: Vec<f64>,
     pub min_range_m: f64,
     pub max_range_m: f64,
     /// Range at which a target of reflectivity 0.1 at normal incidence is still returned [m].
     pub reference_range_m: f64,
     pub range_noise_m: f64,
     pub dropout_probability: f64,
-    /// Mount in `base_link` (x forward, z up) [m]; the sensor's axes are `base_link`'s.
+    /// Mount in `base_link` (x forward, z up, z = 0 on the ground) [m].
     pub mount_xyz_m: [f64; 3],
+    /// Roll, pitch, yaw of the sensor's axes in `base_link` [rad] (`/tf_static` carries them).
+    pub mount_rpy_rad: [f64; 3],
 }
 
 impl Default for LidarConfig {
     fn default() -> Self {
         Self {
             rate_hz: 20.0,
-            columns: 1084,
-            beams: 32,
-            min_elevation_deg: -30.67,
-            max_elevation_deg: 10.67,
+            columns: LidarModel::Hdl32e.columns(),
+            elevations_deg: LidarModel::Hdl32e.elevations_deg(),
             min_range_m: 1.0,
             max_range_m: 80.0,
             reference_range_m: 70.0,
             range_noise_m: 0.02,
             dropout_probability: 0.02,
             mount_xyz_m: [0.94, 0.0, 1.84],
+            mount_rpy_rad: [0.0; 3],
         }
     }
 }
@@ -72,11 +74,6 @@ impl LidarConfig {
         1.0 / self.rate_hz
     }
 
-    fn elevation_rad(&self, beam: usize) -> f64 {
-        let span = self.max_elevation_deg - self.min_elevation_deg;
-        (self.min_elevation_deg + span * beam as f64 / (self.beams - 1) as f64).to_radians()
-    }
-
     /// Firing time of column `c` after the sweep start [s].
     pub fn column_time_s(&self, c: usize) -> f64 {
         c as f64 / self.columns as f64 * self.period_s()
@@ -90,10 +87,12 @@ impl LidarConfig {
         map_from_lidar: impl Fn(f64) -> Isometry3<f64>,
         rng: &mut StdRng,
     ) -> Vec<LidarPoint> {
-        let beams: Vec<(f64, f64)> = (0..self.beams)
-            .map(|b| self.elevation_rad(b).sin_cos())
+        let beams: Vec<(f64, f64)> = self
+            .elevations_deg
+            .iter()
+            .map(|e| e.to_radians().sin_cos())
             .collect();
-        let mut points = Vec::with_capacity(self.columns * self.beams);
+        let mut points = Vec::with_capacity(self.columns * beams.len());
         for c in 0..self.columns {
             let t = self.column_time_s(c);
             let pose = map_from_lidar(t);

@@ -12,8 +12,8 @@
 //! roads with signalised four-way and priority T intersections, markings, sidewalks and
 //! rolling terrain; façades, poles, trees, barriers and parked cars; cars, vans, trucks and
 //! buses (multi-box shapes) driving by IDM with stop lines, gap acceptance, first-come right of
-//! way, lane changes, turns, double parking and pulling out; an HDL-32E-like rolling-shutter
-//! LiDAR; a rasterised pinhole camera. Not modelled: pedestrians and cyclists, weather, sensor
+//! way, lane changes, turns, double parking and pulling out; rolling-shutter LiDARs
+//! from the common sensors' beam tables (HDL-32E by default); a rasterised pinhole camera. Not modelled: pedestrians and cyclists, weather, sensor
 //! multipath, vehicle pitch and roll (only the ego tilts with the ground), overtaking through
 //! the opposite lane.
 
@@ -32,6 +32,7 @@ mod record;
 pub mod road;
 mod sample;
 mod scene;
+mod sensors;
 mod shape;
 mod simulator;
 mod splits;
@@ -48,12 +49,13 @@ pub use map_raster::MapConfig;
 pub use record::{record_scenario, RecordError, RecordSummary};
 pub use sample::{TrainingSample, TrainingSamples};
 pub use scene::{Owner, Primitive, Scene};
+pub use sensors::{LidarModel, SensorDraw};
 pub use shape::{vehicle_parts, OrientedBox, VehicleClass};
 pub use simulator::{topics, SimMessage, Simulator, StampedMessage, SweepRecord, Tick};
 pub use splits::Split;
 pub use surface::Surface;
 pub use terrain::Terrain;
-pub use traffic::{ActorFrame, TrafficConfig, VehicleSpec};
+pub use traffic::{ActorFrame, TrafficConfig, VehicleSizes, VehicleSpec};
 pub use world::{StaticKind, World};
 
 use thiserror::Error;

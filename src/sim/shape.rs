@@ -122,6 +122,35 @@ impl VehicleClass {
             Self::Bus => [(10.0, 12.5), (2.50, 2.55), (3.00, 3.40)],
         }
     }
+
+    /// (mean, standard deviation, min, max) of length, width and height [m] for
+    /// [`super::VehicleSizes::Datasets`]: between KITTI's and nuScenes' class means (KITTI
+    /// car 3.9 × 1.6 × 1.5, van 5.1 × 1.9 × 2.2, truck 10.1 × 2.6 × 3.3; nuScenes car
+    /// 4.6 × 2.0 × 1.7, truck 6.9 × 2.5 × 2.8, bus 11.0 × 2.9 × 3.5), the spread covering both.
+    pub fn size_statistics_m(self) -> [(f64, f64, f64, f64); 3] {
+        match self {
+            Self::Car => [
+                (4.25, 0.55, 3.2, 5.4),
+                (1.78, 0.16, 1.45, 2.10),
+                (1.58, 0.16, 1.30, 2.00),
+            ],
+            Self::Van => [
+                (5.1, 0.45, 4.3, 6.2),
+                (1.95, 0.12, 1.75, 2.20),
+                (2.2, 0.20, 1.80, 2.70),
+            ],
+            Self::Truck => [
+                (8.0, 1.5, 5.5, 12.0),
+                (2.45, 0.12, 2.20, 2.60),
+                (3.1, 0.35, 2.50, 3.90),
+            ],
+            Self::Bus => [
+                (11.2, 0.8, 9.5, 13.0),
+                (2.55, 0.05, 2.45, 2.60),
+                (3.2, 0.15, 2.90, 3.60),
+            ],
+        }
+    }
 }
 
 /// The boxes of a vehicle of `class` and bounding size `size_m` (l, w, h), in the vehicle frame:

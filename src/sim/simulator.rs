@@ -235,8 +235,13 @@ impl Simulator {
 
     /// `base_link` ← `lidar`.
     pub fn base_from_lidar(&self) -> Isometry3<f64> {
-        let [x, y, z] = self.config.lidar.mount_xyz_m;
-        Isometry3::translation(x, y, z)
+        let lidar = &self.config.lidar;
+        let [x, y, z] = lidar.mount_xyz_m;
+        let [roll, pitch, yaw] = lidar.mount_rpy_rad;
+        Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+        )
     }
 
     fn header(&self, r: u64, frame: &str) -> Header {

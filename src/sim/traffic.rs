@@ -8,9 +8,10 @@ use std::collections::VecDeque;
 use nalgebra::{Vector2, Vector3};
 use rand::rngs::StdRng;
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 use super::idm::Idm;
-use super::noise::{sub_rng, Stream};
+use super::noise::{gaussian, sub_rng, Stream};
 use super::road::{LaneId, LaneKind, Light, Turn, LANE_WIDTH_M, SHOULDER_M, TURN_SPEED_MPS};
 use super::shape::VehicleClass;
 use super::world::World;
@@ -24,6 +25,8 @@ pub struct TrafficConfig {
     pub parking_row_probability: f64,
     /// Double-parked vehicles per scenario, drawn from this range.
     pub double_parked: (usize, usize),
+    /// How vehicle sizes are drawn.
+    pub sizes: VehicleSizes,
 }
 
 impl Default for TrafficConfig {
@@ -32,8 +35,23 @@ impl Default for TrafficConfig {
             density_per_lane_km: (8.0, 30.0),
             parking_row_probability: 0.6,
             double_parked: (1, 4),
+            sizes: VehicleSizes::Uniform,
         }
     }
+}
+
+/// How a vehicle's length, width and height are drawn for its class.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VehicleSizes {
+    /// Uniform in [`VehicleClass::size_ranges_m`]: the simulator's own splits (test, val)
+    /// keep these, so their figures stay comparable across weights.
+    #[default]
+    Uniform,
+    /// Normal per class around the real datasets' means, wide enough to hold both KITTI's
+    /// tight LiDAR boxes (cars 3.9 × 1.6 × 1.5 m) and nuScenes' larger ones (4.6 × 2.0 × 1.7 m),
+    /// clamped to the class's plausible extremes ([`VehicleClass::size_statistics_m`]).
+    Datasets,
 }
 
 /// What does not change about a vehicle.
@@ -203,7 +221,7 @@ impl Traffic {
             let len = net.lanes[lane].centre.length_m();
             let mut s = rng.random_range(3.0..15.0);
             while s < len - 8.0 {
-                let spec = random_spec(&mut rng, true);
+                let spec = random_spec(&mut rng, true, cfg.sizes);
                 let clear_of_ego = lane != ego_lane || (s - 10.0).abs() > 12.0;
                 if clear_of_ego && rng.random_bool((density * 0.01).min(1.0)) {
                     vehicles.push(Vehicle::new(
@@ -226,7 +244,7 @@ impl Traffic {
             let len = net.lanes[lane].centre.length_m();
             let mut s = rng.random_range(6.0..20.0);
             while s < len - 10.0 {
-                let spec = random_spec(&mut rng, false);
+                let spec = random_spec(&mut rng, false, cfg.sizes);
                 if rng.random_bool(0.75) {
                     let leave_s = if rng.random_bool(0.1) {
                         rng.random_range(0.0..horizon_s)
@@ -259,7 +277,7 @@ impl Traffic {
             let lane = outer[rng.random_range(0..outer.len())];
             let len = net.lanes[lane].centre.length_m();
             let s = rng.random_range(0.3 * len..0.7 * len);
-            let spec = random_spec(&mut rng, false);
+            let spec = random_spec(&mut rng, false, cfg.sizes);
             let gap_ok = vehicles
                 .iter()
                 .all(|v| v.lane != lane || (v.s_m - s).abs() > spec.size_m.x + 6.0);
@@ -874,7 +892,7 @@ impl Vehicle {
 }
 
 /// A vehicle of random class (heavy vehicles only where `any_class`), size, paint and driver.
-fn random_spec(rng: &mut StdRng, any_class: bool) -> VehicleSpec {
+fn random_spec(rng: &mut StdRng, any_class: bool, sizes: VehicleSizes) -> VehicleSpec {
     let u: f64 = rng.random();
     let class = match u {
         _ if !any_class => {
@@ -889,12 +907,23 @@ fn random_spec(rng: &mut StdRng, any_class: bool) -> VehicleSpec {
         _ if u < 0.94 => VehicleClass::Truck,
         _ => VehicleClass::Bus,
     };
-    let r = class.size_ranges_m();
-    let size_m = Vector3::new(
-        rng.random_range(r[0].0..=r[0].1),
-        rng.random_range(r[1].0..=r[1].1),
-        rng.random_range(r[2].0..=r[2].1),
-    );
+    let size_m = match sizes {
+        VehicleSizes::Uniform => {
+            let r = class.size_ranges_m();
+            Vector3::new(
+                rng.random_range(r[0].0..=r[0].1),
+                rng.random_range(r[1].0..=r[1].1),
+                rng.random_range(r[2].0..=r[2].1),
+            )
+        }
+        VehicleSizes::Datasets => {
+            let mut draw = |(mean, sd, low, high): (f64, f64, f64, f64)| {
+                (mean + sd * gaussian(&mut *rng)).clamp(low, high)
+            };
+            let [l, w, h] = class.size_statistics_m();
+            Vector3::new(draw(l), draw(w), draw(h))
+        }
+    };
     const PAINT: [[u8; 3]; 10] = [
         [230, 230, 228],
         [20, 20, 22],
@@ -983,6 +1012,30 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn dataset_sizes_spread_past_the_uniform_ranges_and_stay_in_their_clamps() {
+        let world = World::generate(3);
+        let config = TrafficConfig {
+            sizes: VehicleSizes::Datasets,
+            ..TrafficConfig::default()
+        };
+        let t = Traffic::populate(&world, &config, 3, 10.0);
+        let cars: Vec<Vector3<f64>> = (1..t.vehicles.len())
+            .map(|i| t.spec(i))
+            .filter(|s| s.class == VehicleClass::Car)
+            .map(|s| s.size_m)
+            .collect();
+        assert!(cars.len() > 50, "{} cars", cars.len());
+        let mean = cars.iter().map(|s| s.x).sum::<f64>() / cars.len() as f64;
+        assert!((4.05..4.45).contains(&mean), "mean car length {mean:.2} m");
+        let [l, w, _] = VehicleClass::Car.size_statistics_m();
+        assert!(cars
+            .iter()
+            .all(|s| (l.2..=l.3).contains(&s.x) && (w.2..=w.3).contains(&s.y)));
+        let kitti_sized = cars.iter().filter(|s| s.x < 3.6 && s.y < 1.65).count();
+        assert!(kitti_sized > 0, "no car as short and narrow as KITTI's");
     }
 
     #[test]

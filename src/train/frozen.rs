@@ -29,6 +29,7 @@ use crate::inference::TrainedModel;
 use crate::model::network::{ActorSource, InteractionTransformerNet};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::{try_init_seeded, ActorLabel, Detection};
+use crate::sim::SensorDraw;
 
 /// Largest feature cache (training and validation examples together) [bytes]: about 8 000
 /// compact examples, which a machine with 16 GiB of memory holds beside the rest of the run.
@@ -96,7 +97,7 @@ impl<'a> FrozenDetector<'a> {
         }
         let builder = ExampleBuilder::new(config.description.perception.clone())?;
         let selection = config.train.frame_selection;
-        let template = config.scene_template(frames);
+        let template = config.training_scene_template(frames);
         let net = base.net();
         let batch_size = config.train.batch_size;
         let mut frozen = Self {
@@ -111,14 +112,26 @@ impl<'a> FrozenDetector<'a> {
         let mut first = seeds.start;
         while first < seeds.end {
             let last = (first + SCENES_PER_CHUNK).min(seeds.end);
-            let chunk = builder.examples(&template, first..last, frames, selection)?;
+            let chunk = builder.examples(
+                &template,
+                &config.train.sensors,
+                first..last,
+                frames,
+                selection,
+            )?;
             if let Some(e) = too_many((frozen.train.len() + chunk.len()) as u64 + val_examples) {
                 return Err(e);
             }
             frozen.train.extend(frozen.cache(net, &chunk)?);
             first = last;
         }
-        let val = builder.examples(&template, config.val_seeds(), frames, FrameSelection::All)?;
+        let val = builder.examples(
+            &config.scene_template(frames),
+            &SensorDraw::default(),
+            config.val_seeds(),
+            frames,
+            FrameSelection::All,
+        )?;
         if !val.is_empty() {
             let report = super::validation::validate(net, &val, batch_size, base.device())?;
             frozen.detector_report = Some(report);

@@ -35,7 +35,7 @@ use crate::inference::{TrainedModel, CONFIG_FILE};
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::{try_init_seeded, ModelDescription};
-use crate::sim::{SimConfig, Split};
+use crate::sim::{SensorDraw, SimConfig, Split};
 pub use frozen::{FrozenDetector, MAX_CACHE_BYTES};
 pub use params::{ModelParams, ModelPreset, TrainParams};
 pub use validation::ValidationReport;
@@ -140,6 +140,14 @@ impl TrainConfig {
             ..SimConfig::default()
         }
         .scene_for_samples(self.description.perception.bev.max_sweeps, frames_per_scene)
+    }
+
+    /// [`Self::scene_template`] with the training scenes' vehicle sizes
+    /// (`train.vehicle_sizes`); their sensor is drawn per scene (`train.sensors`).
+    pub fn training_scene_template(&self, frames_per_scene: usize) -> SimConfig {
+        let mut template = self.scene_template(frames_per_scene);
+        template.traffic.sizes = self.train.vehicle_sizes;
+        template
     }
 }
 
@@ -302,17 +310,23 @@ fn train_whole_network(
     }
     let builder = ExampleBuilder::new(config.description.perception.clone())?;
     let frames = config.train.frames_per_scene;
-    let template = config.scene_template(frames);
     let data = FrameData {
         augment: config.train.augment.clone(),
         seed: config.train.seed,
         train: builder.examples(
-            &template,
+            &config.training_scene_template(frames),
+            &config.train.sensors,
             config.train_seeds(),
             frames,
             config.train.frame_selection,
         )?,
-        val: builder.examples(&template, config.val_seeds(), frames, FrameSelection::All)?,
+        val: builder.examples(
+            &config.scene_template(frames),
+            &SensorDraw::default(),
+            config.val_seeds(),
+            frames,
+            FrameSelection::All,
+        )?,
     };
     let train_device = device.clone().autodiff();
     let mut model = try_init_seeded(&train_device, config.train.seed, || {

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::dataset::{Augmentation, FrameSelection};
 use crate::model::network::ModelConfig;
+use crate::sim::{SensorDraw, VehicleSizes};
 
 /// Which widths the model is built with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -97,6 +98,11 @@ pub struct TrainParams {
     /// What is done to each training example before its step ([`Augmentation`]); nothing by
     /// default.
     pub augment: Augmentation,
+    /// The LiDAR and mounting each training scene is simulated with ([`SensorDraw`]); the
+    /// simulator's HDL-32E by default.
+    pub sensors: SensorDraw,
+    /// How the training scenes' vehicle sizes are drawn (validation keeps the simulator's own).
+    pub vehicle_sizes: VehicleSizes,
 }
 
 impl Default for TrainParams {
@@ -117,6 +123,8 @@ impl Default for TrainParams {
             ground_truth_actor_steps: 500,
             checkpoint_every: 200,
             augment: Augmentation::default(),
+            sensors: SensorDraw::default(),
+            vehicle_sizes: VehicleSizes::Uniform,
         }
     }
 }
@@ -150,6 +158,9 @@ impl TrainParams {
         }
         if self.checkpoint_every == 0 {
             return bad("checkpoint_every must be positive");
+        }
+        if let Some(problem) = self.sensors.problem() {
+            return bad(&format!("sensors.{problem}"));
         }
         Ok(())
     }

@@ -20,6 +20,7 @@ use interaction_transformer::ros::msgs::sensor_msgs::{PointCloud2, PointField};
 use interaction_transformer::ros::msgs::std_msgs::Header;
 use interaction_transformer::ros::msgs::tf2_msgs::TFMessage;
 use interaction_transformer::ros::msgs::RosMessage;
+use interaction_transformer::sweeps::EgoCrop;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 
 const LIDAR_HEIGHT_M: f64 = 1.8;
@@ -160,6 +161,51 @@ fn static_points_stay_put_across_compensated_sweeps() {
             (v - 1.0).abs() < 1e-3,
             "sweep {sweep}: weight {v} at the pole's cell"
         );
+    }
+    assert!((tensor.data.iter().sum::<f32>() - 3.0).abs() < 1e-3);
+}
+
+#[test]
+fn the_ego_crop_box_removes_the_vehicles_own_returns_from_every_sweep() {
+    // A roof-rack return fixed on the moving ego (0.5 m behind the sensor, 0.5 m above the
+    // ground) and a pole in the world, in three sweeps 50 ms apart (0.5 m of travel each).
+    let roof_in_lidar = [-0.5, 0.0, 0.5 - LIDAR_HEIGHT_M as f32];
+    let pole = map_from_base(0.1) * Point3::new(12.25, 4.25, 1.5);
+    let run = |config: PerceptionConfig| {
+        let mut frontend = Frontend::new(config).unwrap();
+        frontend
+            .on_tf(&tf("base_link", "lidar", 0, &base_from_lidar()), true)
+            .unwrap();
+        feed_tf(&mut frontend, 0, 200_000_000);
+        let mut last = None;
+        for t_s in [0.0, 0.05, 0.1] {
+            let points = [in_lidar_at(t_s, &pole), roof_in_lidar];
+            let frame = frontend
+                .on_point_cloud(&cloud((t_s * 1e9) as i64, &points))
+                .unwrap();
+            last = Some((frame.stats.points_in, frame.tensor.clone()));
+        }
+        last.unwrap()
+    };
+    let (points_in, tensor) = run(config());
+    assert_eq!(points_in, 6);
+    assert!((tensor.data.iter().sum::<f32>() - 6.0).abs() < 1e-3);
+
+    let mut cropped = config();
+    cropped.sweeps.ego_crop = EgoCrop {
+        min_x_m: -1.5,
+        max_x_m: 3.5,
+        min_y_m: -1.0,
+        max_y_m: 1.0,
+        min_z_m: 0.0,
+        max_z_m: 2.0,
+    };
+    let (points_in, tensor) = run(cropped);
+    assert_eq!(points_in, 3, "only the pole is left, in each sweep");
+    let cell = config().bev.grid.cell_of(12.25, 4.25).unwrap();
+    for sweep in 0..3 {
+        let v = channel_value(&tensor, sweep * 3 + 1, cell.0, cell.1);
+        assert!((v - 1.0).abs() < 1e-3, "sweep {sweep}: the pole is kept");
     }
     assert!((tensor.data.iter().sum::<f32>() - 3.0).abs() < 1e-3);
 }

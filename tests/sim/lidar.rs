@@ -1,10 +1,12 @@
 //! LiDAR returns lie on the surfaces they hit, and what is hidden gets no points.
 
+use std::ops::RangeInclusive;
+
 use nalgebra::{Isometry3, Point3, Vector2, Vector3};
 
 use interaction_transformer::sim::{
-    vehicle_parts, LidarConfig, OrientedBox, Owner, Primitive, Scene, SimConfig, Simulator,
-    StaticKind, Surface, VehicleClass, World,
+    vehicle_parts, LidarConfig, LidarModel, OrientedBox, Owner, Primitive, Scene, SimConfig,
+    Simulator, StaticKind, Surface, VehicleClass, World,
 };
 
 #[test]
@@ -15,6 +17,17 @@ fn returns_lie_on_the_ground_vehicles_and_clutter_they_hit() {
         warmup_s: 10.0,
         ..Default::default()
     };
+    returns_lie_on_what_they_hit(config.clone(), 25_000..=40_000);
+    // Another beam table on a lower, tilted mount: `base_from_lidar` (what `/tf_static`
+    // carries) must hold the tilt, or the ground returns would leave the ground.
+    let mut tilted = config;
+    tilted.lidar = LidarModel::Vlp16.apply(&tilted.lidar);
+    tilted.lidar.mount_xyz_m[2] = 1.55;
+    tilted.lidar.mount_rpy_rad = [0.03, -0.04, 0.0];
+    returns_lie_on_what_they_hit(tilted, 12_000..=29_000);
+}
+
+fn returns_lie_on_what_they_hit(config: SimConfig, points_per_sweep: RangeInclusive<usize>) {
     let mut sim = Simulator::new(config).unwrap();
     let base_from_lidar = sim.base_from_lidar();
     let (mut ground, mut vehicles, mut clutter, mut sweeps) = (0, 0, 0, 0);
@@ -25,7 +38,7 @@ fn returns_lie_on_the_ground_vehicles_and_clutter_they_hit() {
         };
         sweeps += 1;
         assert!(
-            (25_000..=40_000).contains(&sweep.points.len()),
+            points_per_sweep.contains(&sweep.points.len()),
             "{} points",
             sweep.points.len()
         );
