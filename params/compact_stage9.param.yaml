@@ -1,11 +1,12 @@
-# Ninth stage of the committed compact weights: `itx train --init-weights <eighth stage>
-# --params params/compact_stage9.param.yaml`: the eighth stage's augmentation with each
-# training scene simulated by a sensor drawn from the common datasheets' beam tables
-# (`train.sensors`, src/sim/sensors.rs) at a mounting height of 1.5-2.1 m and up to 1 deg of
-# roll and pitch, and vehicle sizes drawn around real datasets' class means
-# (`train.vehicle_sizes: datasets`); peak rate 0.00015, warm-up over 50 steps, cosine to 5 %,
-# a fresh optimizer, 512 x 4 frames, 1500 steps. weights/compact/train.log has the whole
-# history.
+# A ninth stage that was tried and not shipped (docs/results.md, *Real labelled LiDAR frames*):
+# `itx train --init-weights weights/compact --params params/compact_stage9.param.yaml`, the
+# eighth stage's augmentation with each training scene simulated by a sensor drawn from the
+# common datasheets' beam tables (`train.sensors`, src/sim/sensors.rs) at a mounting height of
+# 1.5-2.1 m and up to 1 deg of roll and pitch, and vehicle sizes drawn around real datasets'
+# class means (`train.vehicle_sizes: datasets`); peak rate 0.00015, warm-up over 50 steps,
+# cosine to 5 %, a fresh optimizer, 512 x 4 frames, 1500 steps (about 72 min on two cores, 20
+# of them caching the frames). It lowered the false positives on the KITTI frames by a third
+# but found fewer of their vehicles, and lost AP on the simulator's test split.
 /**:
   ros__parameters:
     bev:
