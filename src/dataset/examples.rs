@@ -22,7 +22,7 @@ use crate::model::labels::{FUTURE_STEPS, FUTURE_STEP_S};
 use crate::model::{ActorLabel, InputFormat};
 use crate::ros::msgs::geometry_msgs::Quaternion;
 use crate::ros::msgs::interaction_transformer_msgs::GroundTruthActors;
-use crate::sim::{SensorDraw, SimConfig, SimError, TrainingSample, TrainingSamples};
+use crate::sim::{SceneDraw, SimConfig, SimError, TrainingSample, TrainingSamples};
 use crate::tf::{TfBuffer, TfConfig, TfError};
 
 /// A future state counts for a waypoint when stamped within this of it [ns].
@@ -240,12 +240,11 @@ impl ExampleBuilder {
     }
 
     /// The examples of the frames `selection` keeps of the first `frames_per_scene` of each
-    /// seed of `seeds` (scenario `template` with the seed replaced and the LiDAR `sensors`
-    /// draws for that seed), in seed order; scenes are simulated in parallel.
+    /// seed of `seeds` (the scenario `scenes` gives that seed), in seed order; scenes are
+    /// simulated in parallel.
     pub fn examples(
         &self,
-        template: &SimConfig,
-        sensors: &SensorDraw,
+        scenes: &SceneDraw,
         seeds: Range<u64>,
         frames_per_scene: usize,
         selection: FrameSelection,
@@ -255,11 +254,7 @@ impl ExampleBuilder {
             .map(|seed| {
                 let mut selector = FrameSelector::new(selection);
                 let mut examples = Vec::new();
-                let scene = SimConfig {
-                    lidar: sensors.lidar_for_scene(&template.lidar, seed),
-                    ..template.clone()
-                };
-                for sample in scene_samples(&scene, seed, frames_per_scene)? {
+                for sample in scene_samples(&scenes.scene(seed), seed, frames_per_scene)? {
                     for (_, kept) in selector.push(sample?) {
                         examples.push(self.example(&kept)?);
                     }

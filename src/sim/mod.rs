@@ -49,7 +49,7 @@ pub use map_raster::MapConfig;
 pub use record::{record_scenario, RecordError, RecordSummary};
 pub use sample::{TrainingSample, TrainingSamples};
 pub use scene::{Owner, Primitive, Scene};
-pub use sensors::{LidarModel, SensorDraw};
+pub use sensors::{LidarModel, SceneDraw, SensorDraw};
 pub use shape::{vehicle_parts, OrientedBox, VehicleClass};
 pub use simulator::{topics, SimMessage, Simulator, StampedMessage, SweepRecord, Tick};
 pub use splits::Split;

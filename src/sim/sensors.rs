@@ -10,6 +10,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use super::config::SimConfig;
 use super::lidar::LidarConfig;
 
 /// A sensor model by its datasheet.
@@ -175,6 +176,33 @@ impl SensorDraw {
             mount_xyz_m: [x, y, height_m],
             mount_rpy_rad: [roll_rad, pitch_rad, 0.0],
             ..model.apply(base)
+        }
+    }
+}
+
+/// The scenario of every seed of a set of scenes: `template` with the seed replaced and its
+/// LiDAR drawn for that seed by `sensors`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneDraw {
+    pub template: SimConfig,
+    pub sensors: SensorDraw,
+}
+
+impl SceneDraw {
+    /// Every seed with `template`'s own sensor.
+    pub fn fixed(template: SimConfig) -> Self {
+        Self {
+            template,
+            sensors: SensorDraw::default(),
+        }
+    }
+
+    /// The scenario of `seed`.
+    pub fn scene(&self, seed: u64) -> SimConfig {
+        SimConfig {
+            seed,
+            lidar: self.sensors.lidar_for_scene(&self.template.lidar, seed),
+            ..self.template.clone()
         }
     }
 }

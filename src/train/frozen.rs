@@ -29,7 +29,6 @@ use crate::inference::TrainedModel;
 use crate::model::network::{ActorSource, InteractionTransformerNet};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::{try_init_seeded, ActorLabel, Detection};
-use crate::sim::SensorDraw;
 
 /// Largest feature cache (training and validation examples together) [bytes]: about 8 000
 /// compact examples, which a machine with 16 GiB of memory holds beside the rest of the run.
@@ -97,7 +96,7 @@ impl<'a> FrozenDetector<'a> {
         }
         let builder = ExampleBuilder::new(config.description.perception.clone())?;
         let selection = config.train.frame_selection;
-        let template = config.training_scene_template(frames);
+        let scenes = config.training_scenes(frames);
         let net = base.net();
         let batch_size = config.train.batch_size;
         let mut frozen = Self {
@@ -112,13 +111,7 @@ impl<'a> FrozenDetector<'a> {
         let mut first = seeds.start;
         while first < seeds.end {
             let last = (first + SCENES_PER_CHUNK).min(seeds.end);
-            let chunk = builder.examples(
-                &template,
-                &config.train.sensors,
-                first..last,
-                frames,
-                selection,
-            )?;
+            let chunk = builder.examples(&scenes, first..last, frames, selection)?;
             if let Some(e) = too_many((frozen.train.len() + chunk.len()) as u64 + val_examples) {
                 return Err(e);
             }
@@ -126,8 +119,7 @@ impl<'a> FrozenDetector<'a> {
             first = last;
         }
         let val = builder.examples(
-            &config.scene_template(frames),
-            &SensorDraw::default(),
+            &config.validation_scenes(frames),
             config.val_seeds(),
             frames,
             FrameSelection::All,

@@ -35,7 +35,7 @@ use crate::inference::{TrainedModel, CONFIG_FILE};
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::{try_init_seeded, ModelDescription};
-use crate::sim::{SensorDraw, SimConfig, Split};
+use crate::sim::{SceneDraw, SimConfig, Split};
 pub use frozen::{FrozenDetector, MAX_CACHE_BYTES};
 pub use params::{ModelParams, ModelPreset, TrainParams};
 pub use validation::ValidationReport;
@@ -142,12 +142,21 @@ impl TrainConfig {
         .scene_for_samples(self.description.perception.bev.max_sweeps, frames_per_scene)
     }
 
-    /// [`Self::scene_template`] with the training scenes' vehicle sizes
-    /// (`train.vehicle_sizes`); their sensor is drawn per scene (`train.sensors`).
-    pub fn training_scene_template(&self, frames_per_scene: usize) -> SimConfig {
+    /// The training scenes: [`Self::scene_template`] with `train.vehicle_sizes` and a sensor
+    /// drawn per scene by `train.sensors`.
+    pub fn training_scenes(&self, frames_per_scene: usize) -> SceneDraw {
         let mut template = self.scene_template(frames_per_scene);
         template.traffic.sizes = self.train.vehicle_sizes;
-        template
+        SceneDraw {
+            template,
+            sensors: self.train.sensors.clone(),
+        }
+    }
+
+    /// The validation scenes: [`Self::scene_template`] as it is, so that validation figures
+    /// compare across recipes.
+    pub fn validation_scenes(&self, frames_per_scene: usize) -> SceneDraw {
+        SceneDraw::fixed(self.scene_template(frames_per_scene))
     }
 }
 
@@ -314,15 +323,13 @@ fn train_whole_network(
         augment: config.train.augment.clone(),
         seed: config.train.seed,
         train: builder.examples(
-            &config.training_scene_template(frames),
-            &config.train.sensors,
+            &config.training_scenes(frames),
             config.train_seeds(),
             frames,
             config.train.frame_selection,
         )?,
         val: builder.examples(
-            &config.scene_template(frames),
-            &SensorDraw::default(),
+            &config.validation_scenes(frames),
             config.val_seeds(),
             frames,
             FrameSelection::All,

@@ -22,7 +22,7 @@ use interaction_transformer::inference::TrainedModel;
 use interaction_transformer::metrics::EvalConfig;
 use interaction_transformer::model::network::{ActorSource, InteractionTransformerNet};
 use interaction_transformer::model::prediction::PredictorConfig;
-use interaction_transformer::sim::{SensorDraw, SimConfig, Split};
+use interaction_transformer::sim::{SceneDraw, SimConfig, Split};
 use interaction_transformer::train::{
     self, checkpoint_step, FrozenDetector, RunOptions, TrainConfig, TrainParams,
 };
@@ -58,7 +58,7 @@ fn example() -> Example {
     .scene_for_samples(tiny_perception().bev.max_sweeps, 1);
     let builder = ExampleBuilder::new(tiny_perception()).unwrap();
     builder
-        .examples(&scene, &SensorDraw::default(), 0..1, 1, FrameSelection::All)
+        .examples(&SceneDraw::fixed(scene), 0..1, 1, FrameSelection::All)
         .unwrap()
         .remove(0)
 }
@@ -219,13 +219,7 @@ fn fine_tuning_starts_from_the_base_prediction_stage_under_the_new_loss_and_keep
     let seeds = Split::Train.seeds().start..Split::Train.seeds().start + 2;
     let frames = ExampleBuilder::new(config.description.perception.clone())
         .unwrap()
-        .examples(
-            &config.scene_template(1),
-            &SensorDraw::default(),
-            seeds,
-            1,
-            FrameSelection::All,
-        )
+        .examples(&config.validation_scenes(1), seeds, 1, FrameSelection::All)
         .unwrap();
     let refs: Vec<&Example> = frames.iter().collect();
     let batch = stack(&refs, &base.net().input_format(), &Device::flex()).unwrap();

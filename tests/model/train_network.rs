@@ -22,7 +22,7 @@ use interaction_transformer::ros::msgs::geometry_msgs::{Point, Pose, Quaternion}
 use interaction_transformer::ros::msgs::interaction_transformer_msgs::{
     ActorState, GroundTruthActor, GroundTruthActors,
 };
-use interaction_transformer::sim::{SensorDraw, SimConfig};
+use interaction_transformer::sim::{SceneDraw, SimConfig};
 use interaction_transformer::train::{self, RunOptions, TrainConfig, TrainParams};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use support::tiny::{tiny_model, tiny_perception};
@@ -40,13 +40,7 @@ fn examples() -> Vec<Example> {
     let builder = ExampleBuilder::new(tiny_perception()).unwrap();
     let started = Instant::now();
     let examples = builder
-        .examples(
-            &scene(),
-            &SensorDraw::default(),
-            0..1,
-            2,
-            FrameSelection::All,
-        )
+        .examples(&SceneDraw::fixed(scene()), 0..1, 2, FrameSelection::All)
         .unwrap();
     println!("2 examples in {:.2} s", started.elapsed().as_secs_f64());
     assert_eq!(examples.len(), 2);
@@ -85,8 +79,7 @@ fn the_interact_selection_trains_on_exactly_the_frames_around_blocking_events() 
     let builder = ExampleBuilder::new(tiny_perception()).unwrap();
     let all = builder
         .examples(
-            &template,
-            &SensorDraw::default(),
+            &SceneDraw::fixed(template.clone()),
             9..10,
             10,
             FrameSelection::All,
@@ -94,8 +87,7 @@ fn the_interact_selection_trains_on_exactly_the_frames_around_blocking_events() 
         .unwrap();
     let selected = builder
         .examples(
-            &template,
-            &SensorDraw::default(),
+            &SceneDraw::fixed(template.clone()),
             8..10,
             10,
             FrameSelection::Interact,
