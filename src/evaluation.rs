@@ -14,6 +14,7 @@
 
 use std::fmt;
 use std::ops::Range;
+use std::sync::Arc;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -22,14 +23,16 @@ use thiserror::Error;
 
 use crate::bev::BevTensor;
 use crate::dataset::{scene_samples, DataError, ExampleBuilder, FrameSelection, FrameSelector};
+use crate::frontend::MapSource;
 use crate::inference::TrainedModel;
+use crate::map::{Lanelet2Options, MapRaster};
 use crate::metrics::tracking::{
     TrackHypothesis, TrackingConfig, TrackingEvaluator, TrackingSummary,
 };
 use crate::metrics::{EvalActor, EvalConfig, EvalDetection, Evaluator, FrameEval, MetricsError};
 use crate::model::network::{NetError, StageTimes};
 use crate::model::ActorForecast;
-use crate::sim::{Split, TrainingSample};
+use crate::sim::{lanelet2_xml, Split, TrainingSample, World};
 use crate::tracking::{Tracker, TrackerConfig};
 use crate::train::{TrainConfig, TrainError};
 
@@ -57,6 +60,19 @@ pub enum EvalError {
     Recipe(#[from] Box<TrainError>),
 }
 
+/// The map each frame of a split is built with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SceneMap {
+    /// The scene's `grid_map_msgs/GridMap`, as the simulator publishes it.
+    #[default]
+    GridMap,
+    /// None (zero map channels), as a stack without a map runs.
+    Without,
+    /// The scene's roads written as a Lanelet2 map and rasterized by the node's reader
+    /// ([`crate::sim::lanelet2_xml`], [`MapRaster::from_lanelet2`]).
+    Lanelet2,
+}
+
 /// Which frames of which split to score, and how.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplitEval {
@@ -65,8 +81,8 @@ pub struct SplitEval {
     pub scenes: usize,
     /// Consecutive labelled frames (10 Hz) simulated per scene after the warm-up.
     pub frames_per_scene: usize,
-    /// Build every frame without the map (zero map channels), as a stack without one does.
-    pub ignore_map: bool,
+    /// Which map the frames are built with.
+    pub map: SceneMap,
     pub metrics: EvalConfig,
     /// How the actors are tracked across a scene's frames, and how the tracks of non-interact
     /// splits are scored.
@@ -80,7 +96,7 @@ impl Default for SplitEval {
             split: Split::Test,
             scenes: 10,
             frames_per_scene: 10,
-            ignore_map: false,
+            map: SceneMap::GridMap,
             metrics: EvalConfig::default(),
             tracker: TrackerConfig::default(),
             tracking: TrackingConfig::default(),
@@ -323,7 +339,7 @@ pub fn evaluate_shared_detector(
         )));
     }
     let mut builder = ExampleBuilder::new(first.perception.clone())?;
-    if options.ignore_map {
+    if options.map == SceneMap::Without {
         builder = builder.without_map();
     }
     let template = TrainConfig::of_model(models[0])
@@ -348,6 +364,17 @@ pub fn evaluate_shared_detector(
         .collect();
     for seed in seeds.clone() {
         bar.set_message(format!("scene {seed}"));
+        let builder = match options.map {
+            SceneMap::Lanelet2 => {
+                let xml = lanelet2_xml(&World::generate(seed));
+                let (map, _) = MapRaster::from_lanelet2(&xml, &Lanelet2Options::default())
+                    .map_err(|e| EvalError::Options(format!("scene {seed}'s Lanelet2 map: {e}")))?;
+                builder
+                    .clone()
+                    .with_map_source(MapSource::Fixed(Arc::new(map)))
+            }
+            SceneMap::GridMap | SceneMap::Without => builder.clone(),
+        };
         for (tracker, tracking) in trackers.iter_mut().zip(&mut tracking) {
             tracker.clear();
             if let Some(tracking) = tracking {

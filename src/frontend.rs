@@ -5,6 +5,8 @@
 //! Bad input never stops it: each handler returns a typed error, counts it in
 //! [`FrontendCounters`], and leaves the state as it was, so the caller logs and carries on.
 
+use std::sync::Arc;
+
 use nalgebra::Isometry3;
 use thiserror::Error;
 
@@ -105,19 +107,41 @@ pub struct BevFrame<'a> {
     pub fixed_from_base: Isometry3<f64>,
 }
 
+/// Where the frames' map comes from.
+#[derive(Clone, Default, PartialEq)]
+pub enum MapSource {
+    /// The newest map message (`grid_map_msgs/GridMap`).
+    #[default]
+    Messages,
+    /// No map: map messages are dropped unread and every frame is built without one (zero map
+    /// channels), as for a stack that has none (`itx eval --no-map`).
+    Without,
+    /// A map read once, from a file (a Lanelet2 map): map messages are dropped unread.
+    Fixed(Arc<MapRaster>),
+}
+
+impl std::fmt::Debug for MapSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MapSource::Messages => f.write_str("Messages"),
+            MapSource::Without => f.write_str("Without"),
+            MapSource::Fixed(map) => write!(f, "Fixed(map in `{}`)", map.frame_id()),
+        }
+    }
+}
+
 /// The front end's state: TF, map, sweep history and the reused output tensor.
 pub struct Frontend {
     config: PerceptionConfig,
     tf: TfBuffer,
-    map: Option<MapRaster>,
+    map: Option<Arc<MapRaster>>,
     sweeps: SweepBuffer,
     voxelizer: Voxelizer,
     tensor: BevTensor,
     limits: PointCloudLimits,
     newest_tf_stamp_ns: Option<i64>,
     counters: FrontendCounters,
-    /// Maps are dropped unread ([`Self::ignoring_map`]).
-    ignore_map: bool,
+    map_source: MapSource,
 }
 
 impl Frontend {
@@ -133,21 +157,29 @@ impl Frontend {
             newest_tf_stamp_ns: None,
             counters: FrontendCounters::default(),
             config,
-            ignore_map: false,
+            map_source: MapSource::Messages,
         })
     }
 
-    /// With `ignore`, every map message is dropped unread, so every frame is built as without a
-    /// map (zero map channels): what `itx eval --no-map` measures.
-    pub fn ignoring_map(self, ignore: bool) -> Self {
+    /// Takes the map from `source` instead of from map messages.
+    pub fn with_map_source(self, source: MapSource) -> Self {
+        let map = match &source {
+            MapSource::Fixed(map) => Some(map.clone()),
+            MapSource::Messages | MapSource::Without => None,
+        };
         Self {
-            ignore_map: ignore,
+            map,
+            map_source: source,
             ..self
         }
     }
 
-    pub fn ignores_map(&self) -> bool {
-        self.ignore_map
+    pub fn map_source(&self) -> &MapSource {
+        &self.map_source
+    }
+
+    fn reads_map_messages(&self) -> bool {
+        self.map_source == MapSource::Messages
     }
 
     pub fn config(&self) -> &PerceptionConfig {
@@ -163,7 +195,7 @@ impl Frontend {
         &self.tf
     }
 
-    /// Whether a map has been received.
+    /// Whether a map has been received (or was given).
     pub fn has_map(&self) -> bool {
         self.map.is_some()
     }
@@ -186,14 +218,15 @@ impl Frontend {
         Ok(stored)
     }
 
-    /// A new map; replaces the previous one.
+    /// A new map; replaces the previous one (dropped unread unless the maps come from
+    /// messages).
     pub fn on_grid_map(&mut self, msg: &GridMap) -> Result<(), FrontendError> {
-        if self.ignore_map {
+        if !self.reads_map_messages() {
             return Ok(());
         }
         match MapRaster::from_grid_map(msg) {
             Ok(map) => {
-                self.map = Some(map);
+                self.map = Some(Arc::new(map));
                 Ok(())
             }
             Err(e) => {
@@ -261,7 +294,7 @@ impl Frontend {
                 self.on_tf(&msg, topic.ends_with("tf_static"))?;
                 Ok(None)
             }
-            GridMap::TYPE_NAME if self.ignore_map => Ok(None),
+            GridMap::TYPE_NAME if !self.reads_map_messages() => Ok(None),
             GridMap::TYPE_NAME => {
                 let msg: GridMap = self.decode(data)?;
                 self.on_grid_map(&msg)?;

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use interaction_transformer::ablation::{self, AblationEval};
 use interaction_transformer::bag::BagReader;
@@ -11,10 +11,12 @@ use interaction_transformer::bench::{self, BenchConfig};
 use interaction_transformer::bev::render_bev;
 use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::dataset::FrameSelection;
-use interaction_transformer::evaluation::{evaluate_split, SplitEval};
+use interaction_transformer::evaluation::{evaluate_split, SceneMap, SplitEval};
+use interaction_transformer::frontend::MapSource;
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::kitti;
 use interaction_transformer::latency::{self, LatencyOptions};
+use interaction_transformer::map::{Lanelet2Options, MapRaster};
 use interaction_transformer::metrics::EvalRegion;
 use interaction_transformer::node::{run_node, tracker_params};
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
@@ -26,7 +28,9 @@ use interaction_transformer::replay::replay_frames;
 use interaction_transformer::replay::sources::{self, score_sources};
 use interaction_transformer::ros::args::NodeArgs;
 use interaction_transformer::shutdown::ShutdownSignal;
-use interaction_transformer::sim::{record_scenario, LidarModel, SimConfig, Split};
+use interaction_transformer::sim::{
+    lanelet2_xml, record_scenario, LidarModel, SimConfig, Split, World,
+};
 use interaction_transformer::train::{self, RunOptions, TrainConfig};
 use tracing_subscriber::EnvFilter;
 
@@ -88,6 +92,9 @@ enum Command {
         /// The LiDAR's height above the ground under `base_link` [m] (default 1.84).
         #[arg(long)]
         lidar_height_m: Option<f64>,
+        /// Also write the scene's roads as a Lanelet2 map (`.osm`) here.
+        #[arg(long)]
+        lanelet2: Option<PathBuf>,
     },
     /// Convert a recorded dataset into a bag with the simulator's topics.
     Convert {
@@ -197,8 +204,14 @@ enum Command {
         fov_deg: Option<f32>,
         /// Leave every map out (a bag's `grid_map_msgs/GridMap` messages, a scene's map), as for
         /// a stack without one.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "lanelet2")]
         no_map: bool,
+        #[command(flatten)]
+        map_file: MapFileArgs,
+        /// With `--split`: build each scene's frames with its roads written as a Lanelet2 map
+        /// and rasterized by the node's reader, instead of its GridMap.
+        #[arg(long, requires = "split", conflicts_with = "no_map")]
+        lanelet2_maps: bool,
         /// The node's parameter file: its `tracker` section sets the tracker (default: the
         /// tracker's defaults, as in `params/node.yaml`).
         #[arg(long)]
@@ -298,6 +311,8 @@ enum Command {
         /// tracks as that node would (default: the tracker's defaults, as in `params/node.yaml`).
         #[arg(long, conflicts_with = "publish")]
         params: Option<PathBuf>,
+        #[command(flatten)]
+        map_file: MapFileArgs,
         /// Score the outputs against the bags' `/ground_truth/actors` (paper metrics).
         #[arg(long)]
         eval: bool,
@@ -387,6 +402,54 @@ enum Dataset {
         #[arg(long)]
         labels_at_box_centre: bool,
     },
+}
+
+/// A map file in place of the bags' map messages.
+#[derive(Args)]
+struct MapFileArgs {
+    /// A Lanelet2 map (`.osm`) in the bags' `map` frame, used instead of their map messages
+    /// (as the node's `map.lanelet2_path`).
+    #[arg(long)]
+    lanelet2: Option<PathBuf>,
+    /// With `--lanelet2`: `LAT,LON` [deg] of the `map` origin, for nodes without
+    /// `local_x`/`local_y`.
+    #[arg(long, requires = "lanelet2", value_parser = parse_lat_lon)]
+    lanelet2_origin: Option<[f64; 2]>,
+}
+
+impl MapFileArgs {
+    /// The map source these flags ask for; without `--lanelet2`, `default`.
+    fn source(&self, default: MapSource) -> Result<MapSource, Box<dyn std::error::Error>> {
+        let Some(path) = &self.lanelet2 else {
+            return Ok(default);
+        };
+        let options = Lanelet2Options {
+            origin_deg: self.lanelet2_origin,
+            ..Lanelet2Options::default()
+        };
+        let (map, summary) = MapRaster::from_lanelet2_file(path, &options)?;
+        eprintln!(
+            "{}: {} lanelets, {} areas, {} painted lines, {} skipped{}",
+            path.display(),
+            summary.lanelets,
+            summary.areas,
+            summary.painted_lines,
+            summary.skipped,
+            if summary.has_elevation {
+                ""
+            } else {
+                ", no elevation"
+            }
+        );
+        Ok(MapSource::Fixed(std::sync::Arc::new(map)))
+    }
+}
+
+fn parse_lat_lon(text: &str) -> Result<[f64; 2], String> {
+    let parsed = text
+        .split_once(',')
+        .and_then(|(lat, lon)| Some([lat.trim().parse().ok()?, lon.trim().parse().ok()?]));
+    parsed.ok_or_else(|| format!("`{text}`: expected LAT,LON in degrees"))
 }
 
 fn parse_region(name: &str) -> Result<EvalRegion, String> {
@@ -554,8 +617,13 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             zstd_level,
             lidar,
             lidar_height_m,
+            lanelet2,
         } => {
             let shutdown = ShutdownSignal::install()?;
+            if let Some(path) = &lanelet2 {
+                std::fs::write(path, lanelet2_xml(&World::generate(seed)))
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            }
             let mut config = SimConfig {
                 seed,
                 duration_s: duration,
@@ -771,6 +839,8 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             bags,
             fov_deg,
             no_map,
+            map_file,
+            lanelet2_maps,
             params,
             region,
             scenes,
@@ -784,9 +854,19 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 std::fs::write(path, text)
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))
             };
+            if split.is_some() && map_file.lanelet2.is_some() {
+                return Err("--lanelet2 replaces the maps of --bags; with --split, \
+                            --lanelet2-maps builds each scene's own"
+                    .into());
+            }
             let Some(split) = split else {
+                let without = if no_map {
+                    MapSource::Without
+                } else {
+                    MapSource::Messages
+                };
                 let config = PipelineConfig {
-                    ignore_map: no_map,
+                    map: map_file.source(without)?,
                     tracker,
                     ..PipelineConfig::lidar_only(model.config().perception.clone())
                 };
@@ -821,7 +901,11 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 split,
                 scenes,
                 frames_per_scene,
-                ignore_map: no_map,
+                map: match (no_map, lanelet2_maps) {
+                    (true, _) => SceneMap::Without,
+                    (_, true) => SceneMap::Lanelet2,
+                    _ => SceneMap::GridMap,
+                },
                 tracker,
                 ..SplitEval::default()
             };
@@ -897,6 +981,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             record,
             record_inputs,
             params,
+            map_file,
             eval,
             render,
             render_every,
@@ -946,6 +1031,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             let model = TrainedModel::load(&weights, &default_device())?;
             let config = PipelineConfig {
                 tracker: tracker_params(params.as_deref())?,
+                map: map_file.source(MapSource::Messages)?,
                 ..PipelineConfig::lidar_only(model.config().perception.clone())
             };
             let mut pipeline = Pipeline::new(config, Some(Box::new(model)))?;

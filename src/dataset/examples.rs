@@ -16,7 +16,7 @@ use super::selection::{FrameSelection, FrameSelector};
 use crate::bev::{BevGeometry, BevTensor};
 use crate::boxes::BevBox;
 use crate::config::PerceptionConfig;
-use crate::frontend::{Frontend, FrontendError};
+use crate::frontend::{Frontend, FrontendError, MapSource};
 use crate::metrics::EvalActor;
 use crate::model::labels::{FUTURE_STEPS, FUTURE_STEP_S};
 use crate::model::{ActorLabel, InputFormat};
@@ -159,8 +159,8 @@ impl SparseBev {
 #[derive(Debug, Clone)]
 pub struct ExampleBuilder {
     perception: PerceptionConfig,
-    /// Leave the map out of every frame ([`Self::without_map`]).
-    ignore_map: bool,
+    /// Where each frame's map comes from (default: the sample's GridMap).
+    map: MapSource,
 }
 
 impl ExampleBuilder {
@@ -171,16 +171,18 @@ impl ExampleBuilder {
             .map_err(|e| DataError::Config(e.to_string()))?;
         Ok(Self {
             perception,
-            ignore_map: false,
+            map: MapSource::Messages,
         })
     }
 
     /// Builds every frame as the node does with no map (zero map channels).
     pub fn without_map(self) -> Self {
-        Self {
-            ignore_map: true,
-            ..self
-        }
+        self.with_map_source(MapSource::Without)
+    }
+
+    /// Builds every frame with the map from `map` instead of the sample's GridMap.
+    pub fn with_map_source(self, map: MapSource) -> Self {
+        Self { map, ..self }
     }
 
     pub fn perception(&self) -> &PerceptionConfig {
@@ -191,7 +193,7 @@ impl ExampleBuilder {
     pub fn frame(&self, sample: &TrainingSample) -> Result<SampleFrame, DataError> {
         let mut frontend = Frontend::new(self.perception.clone())
             .map_err(|e| DataError::Config(e.to_string()))?
-            .ignoring_map(self.ignore_map);
+            .with_map_source(self.map.clone());
         let mut tf = TfBuffer::new(TfConfig::default());
         frontend.on_tf(&sample.tf_static, true)?;
         for msg in &sample.tf {

@@ -2,7 +2,8 @@
 
 use thiserror::Error;
 
-/// A map message that cannot be decoded; each variant names the offending field or layer.
+/// A map message or file that cannot be decoded; each variant names the offending field,
+/// layer or element.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum MapError {
     #[error("map message has an empty frame id")]
@@ -47,4 +48,29 @@ pub enum MapError {
     FrameMismatch { road: String, lane: String },
     #[error("map has none of the layers `elevation`, `road`, `lane` (found: {found:?})")]
     NoKnownLayers { found: Vec<String> },
+    #[error("cannot read Lanelet2 map {path}: {reason}")]
+    Lanelet2Io { path: String, reason: String },
+    #[error("Lanelet2 map {path} has {bytes} bytes, more than the {max_bytes} read")]
+    Lanelet2TooLarge {
+        path: String,
+        bytes: u64,
+        max_bytes: u64,
+    },
+    #[error("Lanelet2 map: {0}")]
+    Lanelet2Syntax(String),
+    #[error(
+        "Lanelet2 map: node {node} has lat/lon but no local_x/local_y, and no origin is set \
+         to project it from (map.lanelet2_origin_deg)"
+    )]
+    Lanelet2NoOrigin { node: i64 },
+    #[error("Lanelet2 origin ({lat}, {lon}) is not a latitude and longitude in degrees")]
+    Lanelet2BadOrigin { lat: f64, lon: f64 },
+    #[error(
+        "Lanelet2 map has no drivable lanelet or area ({skipped} elements skipped: \
+         {first_reasons:?})"
+    )]
+    Lanelet2NothingDrivable {
+        skipped: usize,
+        first_reasons: Vec<String>,
+    },
 }

@@ -34,14 +34,16 @@ use tokio::sync::mpsc;
 use tracing::{info, warn};
 
 use crate::config::ConfigError;
+use crate::frontend::MapSource;
 use crate::inference::{default_device, ModelError, TrainedModel};
+use crate::map::MapRaster;
 use crate::pipeline::{ActorPredictor, Pipeline, PipelineConfig, PipelineConfigError};
 use crate::ros::args::{NodeArgs, RosArgsError};
 use crate::ros::dds::{context_from_env, DdsError};
 use crate::shutdown::ShutdownSignal;
 
 pub use diagnostics::NodeCounters;
-pub use params::{tracker_params, CameraTransport, NodeConfig, NodeSettings};
+pub use params::{tracker_params, CameraTransport, MapParams, NodeConfig, NodeSettings};
 
 use inbox::{Inbox, InboxLimits};
 use inputs::{Input, Subscriptions};
@@ -106,6 +108,40 @@ pub fn run_node(args: NodeArgs) -> Result<(), NodeError> {
     run_node_with(&args, settings, predictor, || shutdown.is_requested()).map(|_| ())
 }
 
+/// The map the pipeline starts with: the `map.lanelet2_path` file, rasterized, or map
+/// messages. A file that cannot be read is logged and the node serves without it (from map
+/// messages, else LiDAR only): a broken map must not keep the detector down.
+fn map_source(params: &MapParams) -> MapSource {
+    let Ok(Some((path, options))) = params.lanelet2() else {
+        return MapSource::Messages;
+    };
+    match MapRaster::from_lanelet2_file(&path, &options) {
+        Ok((map, summary)) => {
+            info!(
+                path = %path.display(),
+                lanelets = summary.lanelets,
+                areas = summary.areas,
+                painted_lines = summary.painted_lines,
+                skipped = summary.skipped,
+                elevation = summary.has_elevation,
+                "Lanelet2 map rasterized; map messages are ignored"
+            );
+            if summary.skipped > 0 {
+                warn!(first = ?summary.skipped_reasons, "Lanelet2 map: {} elements skipped", summary.skipped);
+            }
+            MapSource::Fixed(Arc::new(map))
+        }
+        Err(error) => {
+            tracing::error!(
+                path = %path.display(),
+                "Lanelet2 map not used: {error}; the map comes from {} instead",
+                topics::MAP
+            );
+            MapSource::Messages
+        }
+    }
+}
+
 /// Runs the node with `predictor` (if any) until `stop` returns true; returns the final
 /// counters.
 pub fn run_node_with(
@@ -119,7 +155,7 @@ pub fn run_node_with(
             perception: settings.perception.clone().unwrap_or_default(),
             cameras: settings.node.cameras.clone(),
             camera_tolerance_s: settings.node.camera_tolerance_s,
-            ignore_map: false,
+            map: map_source(&settings.map),
             tracker: settings.tracker.clone(),
         },
         predictor,

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
+use crate::map::Lanelet2Options;
 use crate::ros::args::{NodeArgs, DEFAULT_NODE_NAME};
 use crate::tracking::TrackerConfig;
 
@@ -121,12 +122,78 @@ impl NodeConfig {
     }
 }
 
+/// The `map` parameter section: a map the node reads from a file at start, instead of the
+/// map messages on `~/input/map`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MapParams {
+    /// A Lanelet2 `.osm` map in the `map` frame, rasterized once at start; unset or empty: the
+    /// map comes from `~/input/map`.
+    pub lanelet2_path: Option<PathBuf>,
+    /// `[latitude, longitude]` [deg] of the `map` frame's origin, for maps whose nodes have
+    /// lat/lon but no `local_x`/`local_y`.
+    pub lanelet2_origin_deg: Option<Vec<f64>>,
+    /// Cell side of the rasterized road and lane layers [m], [0.05, 2].
+    pub lanelet2_resolution_m: f64,
+}
+
+impl Default for MapParams {
+    fn default() -> Self {
+        Self {
+            lanelet2_path: None,
+            lanelet2_origin_deg: None,
+            lanelet2_resolution_m: Lanelet2Options::default().resolution_m,
+        }
+    }
+}
+
+impl MapParams {
+    /// The Lanelet2 file and how to read it, if one is set; the error names the key.
+    pub fn lanelet2(&self) -> Result<Option<(PathBuf, Lanelet2Options)>, ConfigError> {
+        let Some(path) = self
+            .lanelet2_path
+            .as_ref()
+            .filter(|p| !p.as_os_str().is_empty())
+        else {
+            return Ok(None);
+        };
+        let resolution_m = self.lanelet2_resolution_m;
+        if !(resolution_m.is_finite() && (0.05..=2.0).contains(&resolution_m)) {
+            return Err(ConfigError::Invalid(format!(
+                "map.lanelet2_resolution_m = {resolution_m}: expected 0.05 <= value <= 2"
+            )));
+        }
+        let origin_deg = match self.lanelet2_origin_deg.as_deref() {
+            None | Some([]) => None,
+            Some(&[lat, lon])
+                if (-90.0..=90.0).contains(&lat) && (-180.0..=180.0).contains(&lon) =>
+            {
+                Some([lat, lon])
+            }
+            Some(other) => {
+                return Err(ConfigError::Invalid(format!(
+                    "map.lanelet2_origin_deg = {other:?}: expected [latitude, longitude] in \
+                     degrees"
+                )))
+            }
+        };
+        let options = Lanelet2Options {
+            origin_deg,
+            resolution_m,
+            ..Lanelet2Options::default()
+        };
+        Ok(Some((path.clone(), options)))
+    }
+}
+
 /// Everything the node is configured with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeSettings {
     pub node: NodeConfig,
     /// `tracker:` section: how actors keep their ids across frames.
     pub tracker: TrackerConfig,
+    /// `map:` section: a map file instead of map messages.
+    pub map: MapParams,
     /// From `node.perception_params`; `None`: the weights' own (the default front end
     /// without weights).
     pub perception: Option<PerceptionConfig>,
@@ -144,6 +211,8 @@ impl NodeSettings {
         let node: NodeConfig = params.section("node")?;
         node.validate()?;
         let tracker = tracker_section(&params)?;
+        let map: MapParams = params.section("map")?;
+        map.lanelet2()?;
         let perception = match &node.perception_params {
             Some(path) => {
                 let mut params = RosParams::from_file(path, PerceptionConfig::NODE_NAME)?;
@@ -169,6 +238,7 @@ impl NodeSettings {
         Ok(Self {
             node,
             tracker,
+            map,
             perception,
         })
     }

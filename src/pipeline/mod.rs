@@ -15,7 +15,7 @@ use thiserror::Error;
 
 use crate::bev::voxelizer::InvalidConfig;
 use crate::config::PerceptionConfig;
-use crate::frontend::{BevFrame, Frontend, FrontendError};
+use crate::frontend::{BevFrame, Frontend, FrontendError, MapSource};
 use crate::model::ActorForecast;
 use crate::ros::msgs::grid_map_msgs::GridMap;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
@@ -40,8 +40,8 @@ pub struct PipelineConfig {
     pub cameras: Vec<String>,
     /// A camera image goes to the model only if its stamp is this close to the sweep's [s].
     pub camera_tolerance_s: f64,
-    /// Map messages are dropped unread ([`Frontend::ignoring_map`]).
-    pub ignore_map: bool,
+    /// Where the frames' map comes from (default: map messages).
+    pub map: MapSource,
     /// How predicted actors are joined into tracks across frames.
     pub tracker: TrackerConfig,
 }
@@ -62,7 +62,7 @@ impl PipelineConfig {
             perception,
             cameras: Vec::new(),
             camera_tolerance_s: 0.05,
-            ignore_map: false,
+            map: MapSource::Messages,
             tracker: TrackerConfig::default(),
         }
     }
@@ -146,7 +146,7 @@ impl Pipeline {
             tracker: Tracker::new(config.tracker)?,
         };
         Ok(Self {
-            frontend: Frontend::new(config.perception)?.ignoring_map(config.ignore_map),
+            frontend: Frontend::new(config.perception)?.with_map_source(config.map),
             answer,
         })
     }
@@ -158,7 +158,7 @@ impl Pipeline {
     /// Starts a new drive (the next bag): a fresh front end, cameras and tracks, the same model.
     pub fn restart(&mut self) -> Result<(), InvalidConfig> {
         self.frontend = Frontend::new(self.frontend.config().clone())?
-            .ignoring_map(self.frontend.ignores_map());
+            .with_map_source(self.frontend.map_source().clone());
         self.answer.cameras.clear();
         self.answer.tracker.clear();
         Ok(())

@@ -147,7 +147,7 @@ impl SurfaceRaster {
 }
 
 /// Whether the lanes `arriving` end at a signal or stop sign (they get a stop line).
-fn controlled_arrival(net: &RoadNetwork, arriving: &[usize]) -> bool {
+pub(super) fn controlled_arrival(net: &RoadNetwork, arriving: &[usize]) -> bool {
     arriving.first().is_some_and(|&l| {
         net.lanes[l]
             .successors

@@ -6,7 +6,8 @@ use crate::support;
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::bev::{BevGeometry, BevTensor, VoxelizerConfig};
 use interaction_transformer::config::PerceptionConfig;
-use interaction_transformer::frontend::{Frontend, FrontendError};
+use interaction_transformer::frontend::{Frontend, FrontendError, MapSource};
+use interaction_transformer::map::{Lanelet2Options, MapRaster};
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::replay::replay_frames;
 use interaction_transformer::ros::cdr;
@@ -378,8 +379,10 @@ fn map_channels_and_ground_height_come_from_the_grid_map() {
 
 #[test]
 fn a_front_end_ignoring_maps_builds_frames_without_one() {
-    let mut frontend = Frontend::new(config()).unwrap().ignoring_map(true);
-    assert!(frontend.ignores_map());
+    let mut frontend = Frontend::new(config())
+        .unwrap()
+        .with_map_source(MapSource::Without);
+    assert_eq!(frontend.map_source(), &MapSource::Without);
     frontend
         .on_tf(&tf("base_link", "lidar", 0, &base_from_lidar()), true)
         .unwrap();
@@ -403,6 +406,78 @@ fn a_front_end_ignoring_maps_builds_frames_without_one() {
         (c.frames_without_map, c.malformed_messages, c.map_errors),
         (1, 0, 0)
     );
+}
+
+/// [`grid_map`] as a Lanelet2 map: a parking area over the map's +y half, its corners 1 m
+/// high.
+fn lanelet2_map() -> MapRaster {
+    let c = map_from_base(0.0).translation.vector;
+    let corners = [(-30.0, 0.0), (30.0, 0.0), (30.0, 30.0), (-30.0, 30.0)];
+    let nodes: String = corners
+        .iter()
+        .enumerate()
+        .map(|(i, (dx, dy))| {
+            format!(
+                "<node id='{}' lat='0' lon='0'><tag k='local_x' v='{}'/>\
+                 <tag k='local_y' v='{}'/><tag k='ele' v='1'/></node>",
+                i + 1,
+                c.x + dx,
+                c.y + dy
+            )
+        })
+        .collect();
+    let text = format!(
+        "<osm>{nodes}<way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/><nd ref='4'/>\
+         <nd ref='1'/></way><relation id='20'><member type='way' ref='10' role='outer'/>\
+         <tag k='type' v='multipolygon'/><tag k='subtype' v='parking'/></relation></osm>"
+    );
+    MapRaster::from_lanelet2(&text, &Lanelet2Options::default())
+        .unwrap()
+        .0
+}
+
+#[test]
+fn a_lanelet2_map_gives_the_map_channels_and_map_messages_are_dropped() {
+    let source = MapSource::Fixed(std::sync::Arc::new(lanelet2_map()));
+    let mut frontend = Frontend::new(config()).unwrap().with_map_source(source);
+    assert!(frontend.has_map());
+    frontend
+        .on_tf(&tf("base_link", "lidar", 0, &base_from_lidar()), true)
+        .unwrap();
+    feed_tf(&mut frontend, 0, 40_000_000);
+    // A GridMap that says "road everywhere" does not replace the file's map.
+    let mut everywhere = grid_map();
+    everywhere.data[1] = everywhere.data[0].clone();
+    frontend.on_grid_map(&everywhere).unwrap();
+    let p = base_from_lidar().inverse() * Point3::new(5.25, -3.25, 1.5);
+    let frame = frontend
+        .on_point_cloud(&cloud(0, &[[p.x as f32, p.y as f32, p.z as f32]]))
+        .unwrap();
+    assert!(frame.map_used);
+    let grid = config().bev.grid;
+    let (r, c) = grid.cell_of(5.25, -3.25).unwrap();
+    assert!(
+        (channel_value(frame.tensor, 0, r, c) - 1.0).abs() < 1e-3,
+        "ground from the nodes' ele subtracted"
+    );
+    let road = config().bev.road_channel().unwrap();
+    let (left, right) = (
+        grid.cell_of(0.25, 10.25).unwrap(),
+        grid.cell_of(0.25, -10.25).unwrap(),
+    );
+    assert_eq!(channel_value(frame.tensor, road, left.0, left.1), 1.0);
+    assert_eq!(channel_value(frame.tensor, road, right.0, right.1), 0.0);
+    // A new drive keeps the file's map.
+    let mut pipeline = Pipeline::new(
+        PipelineConfig {
+            map: frontend.map_source().clone(),
+            ..PipelineConfig::lidar_only(config())
+        },
+        None,
+    )
+    .unwrap();
+    pipeline.restart().unwrap();
+    assert!(pipeline.frontend().has_map());
 }
 
 fn synthetic_bag() -> BagReader {

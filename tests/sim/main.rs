@@ -2,5 +2,6 @@
 
 mod determinism;
 mod labels;
+mod lanelet2;
 mod lidar;
 mod realism;
