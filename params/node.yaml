@@ -29,6 +29,16 @@
       # Largest DDS sample taken [MiB], 1..4095: a larger one is dropped while its fragments
       # arrive, before memory is set aside for it.
       max_sample_mib: 128
+    # A map file read once at start, instead of the GridMap on ~/input/map.
+    map:
+      # A Lanelet2 .osm map in the `map` frame (Autoware's lanelet2_map.osm), rasterized into
+      # the road and lane layers (and ground heights from the points' `ele`). Empty: none.
+      lanelet2_path: ""
+      # [latitude, longitude] of the map origin [deg], for maps whose nodes have lat/lon but no
+      # local_x/local_y (projected on the tangent plane there). Empty: local_x/local_y only.
+      lanelet2_origin_deg: []
+      # Cell side of the rasterized layers [m], [0.05, 2].
+      lanelet2_resolution_m: 0.25
     # Tracking of the predicted actors across frames (ids in ~/output/actors, UUIDs in
     # ~/output/objects, ~/output/tracked_objects).
     tracker:

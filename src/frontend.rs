@@ -13,10 +13,11 @@ use thiserror::Error;
 use crate::bev::voxelizer::{InvalidConfig, VoxelizeStats};
 use crate::bev::{BevTensor, MapChannels, Voxelizer};
 use crate::config::PerceptionConfig;
-use crate::map::{MapError, MapRaster};
+use crate::map::{MapError, MapRaster, OccupancyLayer};
 use crate::pointcloud::{decode_point_cloud, PointCloudError, PointCloudLimits};
 use crate::ros::cdr::{self, CdrError};
 use crate::ros::msgs::grid_map_msgs::GridMap;
+use crate::ros::msgs::nav_msgs::OccupancyGrid;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::tf2_msgs::TFMessage;
 use crate::ros::msgs::RosMessage;
@@ -142,6 +143,9 @@ pub struct Frontend {
     newest_tf_stamp_ns: Option<i64>,
     counters: FrontendCounters,
     map_source: MapSource,
+    /// The newest `nav_msgs/OccupancyGrid` of the road and the lane layer, joined into the
+    /// map whenever either changes.
+    occupancy: [Option<OccupancyGrid>; 2],
 }
 
 impl Frontend {
@@ -158,6 +162,7 @@ impl Frontend {
             counters: FrontendCounters::default(),
             config,
             map_source: MapSource::Messages,
+            occupancy: [None, None],
         })
     }
 
@@ -230,6 +235,37 @@ impl Frontend {
                 Ok(())
             }
             Err(e) => {
+                self.counters.map_errors += 1;
+                Err(e.into())
+            }
+        }
+    }
+
+    /// A new `nav_msgs/OccupancyGrid` of one layer: with the newest grid of the other layer (if
+    /// any), it replaces the map, as a GridMap does (dropped unread unless the maps come from
+    /// messages). A grid that does not decode, or whose frame differs from the other layer's,
+    /// is refused and the map stays as it was.
+    pub fn on_occupancy_grid(
+        &mut self,
+        layer: OccupancyLayer,
+        msg: OccupancyGrid,
+    ) -> Result<(), FrontendError> {
+        if !self.reads_map_messages() {
+            return Ok(());
+        }
+        let slot = match layer {
+            OccupancyLayer::Road => 0,
+            OccupancyLayer::Lane => 1,
+        };
+        let previous = self.occupancy[slot].replace(msg);
+        let [road, lane] = &self.occupancy;
+        match MapRaster::from_occupancy_grids(road.as_ref(), lane.as_ref()) {
+            Ok(map) => {
+                self.map = Some(Arc::new(map));
+                Ok(())
+            }
+            Err(e) => {
+                self.occupancy[slot] = previous;
                 self.counters.map_errors += 1;
                 Err(e.into())
             }

@@ -1,7 +1,8 @@
 //! `itx`: the command-line front end of the interaction-transformer library.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -173,6 +174,14 @@ enum Command {
         /// Markdown file whose generated block receives the tables.
         #[arg(long, default_value = "docs/results.md")]
         results: PathBuf,
+    },
+    /// Read a Lanelet2 map (`.osm`) as the node's `map.lanelet2_path` does and say what it
+    /// holds: lanelets, areas and paint used, elements skipped and why, extent, ground heights.
+    Lanelet2 {
+        /// The `.osm` file.
+        map: PathBuf,
+        #[command(flatten)]
+        placement: Lanelet2Placement,
     },
     /// Time a whole frame (voxelize → detector → Interaction Transformer) on a simulated scene.
     Bench {
@@ -404,6 +413,56 @@ enum Dataset {
     },
 }
 
+/// How a Lanelet2 file is placed and rasterized (the node's `map.lanelet2_*` parameters).
+#[derive(Args)]
+struct Lanelet2Placement {
+    /// `LAT,LON` [deg] of the `map` origin, for nodes without `local_x`/`local_y`.
+    #[arg(long, value_parser = parse_lat_lon)]
+    lanelet2_origin: Option<[f64; 2]>,
+    /// Cell side of the road and lane layers [m].
+    #[arg(long, default_value_t = Lanelet2Options::default().resolution_m)]
+    lanelet2_resolution_m: f64,
+}
+
+impl Lanelet2Placement {
+    /// Reads and rasterizes `path`, saying on stderr what it held.
+    fn read(&self, path: &Path) -> Result<MapRaster, Box<dyn std::error::Error>> {
+        let options = Lanelet2Options {
+            origin_deg: self.lanelet2_origin,
+            resolution_m: self.lanelet2_resolution_m,
+            ..Lanelet2Options::default()
+        };
+        let started = std::time::Instant::now();
+        let (map, summary) = MapRaster::from_lanelet2_file(path, &options)?;
+        let elevation = match summary.elevation_m {
+            Some([lo, hi]) => format!("ground {lo:.2} to {hi:.2} m"),
+            None => "no ground heights (no `ele`)".into(),
+        };
+        eprintln!(
+            "{}: {} lanelets, {} areas, {} painted lines used, {} elements skipped; \
+             {:.0} × {:.0} m from ({:.1}, {:.1}) in `{}`: {:.0} m² drivable, {:.0} m² paint, \
+             {elevation}; rasterized in {:.2} s",
+            path.display(),
+            summary.lanelets,
+            summary.areas,
+            summary.painted_lines,
+            summary.skipped,
+            summary.size_m[0],
+            summary.size_m[1],
+            summary.min_m[0],
+            summary.min_m[1],
+            map.frame_id(),
+            summary.drivable_m2,
+            summary.paint_m2,
+            started.elapsed().as_secs_f64(),
+        );
+        for reason in &summary.skipped_reasons {
+            eprintln!("  skipped {reason}");
+        }
+        Ok(map)
+    }
+}
+
 /// A map file in place of the bags' map messages.
 #[derive(Args)]
 struct MapFileArgs {
@@ -411,37 +470,17 @@ struct MapFileArgs {
     /// (as the node's `map.lanelet2_path`).
     #[arg(long)]
     lanelet2: Option<PathBuf>,
-    /// With `--lanelet2`: `LAT,LON` [deg] of the `map` origin, for nodes without
-    /// `local_x`/`local_y`.
-    #[arg(long, requires = "lanelet2", value_parser = parse_lat_lon)]
-    lanelet2_origin: Option<[f64; 2]>,
+    #[command(flatten)]
+    placement: Lanelet2Placement,
 }
 
 impl MapFileArgs {
     /// The map source these flags ask for; without `--lanelet2`, `default`.
     fn source(&self, default: MapSource) -> Result<MapSource, Box<dyn std::error::Error>> {
-        let Some(path) = &self.lanelet2 else {
-            return Ok(default);
-        };
-        let options = Lanelet2Options {
-            origin_deg: self.lanelet2_origin,
-            ..Lanelet2Options::default()
-        };
-        let (map, summary) = MapRaster::from_lanelet2_file(path, &options)?;
-        eprintln!(
-            "{}: {} lanelets, {} areas, {} painted lines, {} skipped{}",
-            path.display(),
-            summary.lanelets,
-            summary.areas,
-            summary.painted_lines,
-            summary.skipped,
-            if summary.has_elevation {
-                ""
-            } else {
-                ", no elevation"
-            }
-        );
-        Ok(MapSource::Fixed(std::sync::Arc::new(map)))
+        match &self.lanelet2 {
+            Some(path) => Ok(MapSource::Fixed(Arc::new(self.placement.read(path)?))),
+            None => Ok(default),
+        }
     }
 }
 
@@ -816,6 +855,9 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     .map_err(|e| format!("cannot write {}: {e}", results.display()))?;
                 println!("tables written to {}", results.display());
             }
+        }
+        Command::Lanelet2 { map, placement } => {
+            placement.read(&map)?;
         }
         Command::Bench {
             config,

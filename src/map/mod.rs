@@ -24,3 +24,10 @@ pub use error::MapError;
 pub use lanelet2::{Lanelet2Options, Lanelet2Summary, LocalCartesian};
 pub use raster::MapRaster;
 pub use rasterize::BevMapLayers;
+
+/// The layer a `nav_msgs/OccupancyGrid` carries (one grid per layer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum OccupancyLayer {
+    Road,
+    Lane,
+}

@@ -7,10 +7,12 @@ use ros2_client::{MessageInfo, Node, QosProfile, Subscription};
 use super::params::{CameraTransport, NodeConfig};
 use super::topics;
 use super::worker::StateUpdate;
+use crate::map::OccupancyLayer;
 use crate::pipeline::CameraMessage;
 use crate::ros::args::NodeArgs;
 use crate::ros::dds::{create_subscription, DdsError};
 use crate::ros::msgs::grid_map_msgs::GridMap;
+use crate::ros::msgs::nav_msgs::OccupancyGrid;
 use crate::ros::msgs::sensor_msgs::{CameraInfo, CompressedImage, Image, PointCloud2};
 use crate::ros::msgs::tf2_msgs::TFMessage;
 use crate::ros::msgs::RosMessage;
@@ -39,6 +41,8 @@ pub struct Subscriptions {
     tf: (String, Subscription<TFMessage>),
     tf_static: (String, Subscription<TFMessage>),
     map: (String, Subscription<GridMap>),
+    road_grid: (String, Subscription<OccupancyGrid>),
+    lane_grid: (String, Subscription<OccupancyGrid>),
     cameras: Vec<CameraSubscriptions>,
 }
 
@@ -103,6 +107,8 @@ impl Subscriptions {
             tf: subscribe(node, args, topics::TF, topics::reliable_qos(100))?,
             tf_static: subscribe(node, args, topics::TF_STATIC, topics::latched_qos(100))?,
             map: subscribe(node, args, topics::MAP, topics::latched_qos(1))?,
+            road_grid: subscribe(node, args, topics::MAP_ROAD, topics::latched_qos(1))?,
+            lane_grid: subscribe(node, args, topics::MAP_LANE, topics::latched_qos(1))?,
             cameras,
         })
     }
@@ -110,9 +116,12 @@ impl Subscriptions {
     /// The resolved input topics, for the start-up log.
     pub fn describe(&self) -> String {
         format!(
-            "point clouds on {}, map on {}, TF on {} and {}, {} camera(s)",
+            "point clouds on {}, map on {} (or road and lane grids on {} and {}), TF on {} and \
+             {}, {} camera(s)",
             self.pointcloud.0,
             self.map.0,
+            self.road_grid.0,
+            self.lane_grid.0,
             self.tf.0,
             self.tf_static.0,
             self.cameras.len()
@@ -137,6 +146,18 @@ impl Subscriptions {
                 })
             }),
             each(&self.map, move |msg, _| state(StateUpdate::Map(msg))),
+            each(&self.road_grid, move |grid, _| {
+                state(StateUpdate::Occupancy {
+                    layer: OccupancyLayer::Road,
+                    grid,
+                })
+            }),
+            each(&self.lane_grid, move |grid, _| {
+                state(StateUpdate::Occupancy {
+                    layer: OccupancyLayer::Lane,
+                    grid,
+                })
+            }),
         ];
         for (index, camera) in self.cameras.iter().enumerate() {
             let update = move |message| state(StateUpdate::Camera { index, message });

@@ -123,7 +123,7 @@ fn map_source(params: &MapParams) -> MapSource {
                 areas = summary.areas,
                 painted_lines = summary.painted_lines,
                 skipped = summary.skipped,
-                elevation = summary.has_elevation,
+                elevation = summary.elevation_m.is_some(),
                 "Lanelet2 map rasterized; map messages are ignored"
             );
             if summary.skipped > 0 {

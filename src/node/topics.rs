@@ -7,6 +7,7 @@
 //! | `~/input/camera/<name>/image/compressed` | `sensor_msgs/msg/CompressedImage`             | in  | best effort, volatile, keep last 5    |
 //! | `~/input/camera/<name>/camera_info`    | `sensor_msgs/msg/CameraInfo`                    | in  | best effort, volatile, keep last 5    |
 //! | `~/input/map`                          | `grid_map_msgs/msg/GridMap`                     | in  | reliable, transient local, keep last 1 |
+//! | `~/input/map/road`, `~/input/map/lane` | `nav_msgs/msg/OccupancyGrid` (one layer each)   | in  | reliable, transient local, keep last 1 |
 //! | `/tf`                                  | `tf2_msgs/msg/TFMessage`                        | in  | reliable, volatile, keep last 100     |
 //! | `/tf_static`                           | `tf2_msgs/msg/TFMessage`                        | in  | reliable, transient local, keep last 100 |
 //! | `~/output/actors`                      | `interaction_transformer_msgs/msg/PredictedActors` | out | reliable, volatile, keep last 1   |
@@ -42,6 +43,10 @@ use ros2_client::{
 /// The private names the node subscribes and publishes (remappable).
 pub const POINTCLOUD: &str = "~/input/pointcloud";
 pub const MAP: &str = "~/input/map";
+/// The map's road and lane layers as one `nav_msgs/OccupancyGrid` each (0–100), for stacks
+/// whose map server publishes occupancy grids; the newest map message of any kind is used.
+pub const MAP_ROAD: &str = "~/input/map/road";
+pub const MAP_LANE: &str = "~/input/map/lane";
 pub const TF: &str = "/tf";
 pub const TF_STATIC: &str = "/tf_static";
 pub use crate::pipeline::{

@@ -14,10 +14,12 @@ use super::diagnostics::{diagnostic_array, Health, NodeCounters};
 use super::inbox::{Inbox, Queued};
 use super::params::NodeConfig;
 use super::rate_limit::RateLimit;
+use crate::map::OccupancyLayer;
 use crate::pipeline::{CameraMessage, ModelOutputs, Pipeline};
 use crate::ros::msgs::builtin_interfaces::Time;
 use crate::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use crate::ros::msgs::grid_map_msgs::GridMap;
+use crate::ros::msgs::nav_msgs::OccupancyGrid;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::tf2_msgs::TFMessage;
 
@@ -29,6 +31,11 @@ pub enum StateUpdate {
         is_static: bool,
     },
     Map(GridMap),
+    /// One layer of the map as a `nav_msgs/OccupancyGrid`.
+    Occupancy {
+        layer: OccupancyLayer,
+        grid: OccupancyGrid,
+    },
     Camera {
         index: usize,
         message: CameraMessage,
@@ -40,6 +47,7 @@ pub enum StateUpdate {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum UpdateKey {
     Map,
+    Occupancy(OccupancyLayer),
     CameraImage(usize),
     CameraInfo(usize),
 }
@@ -51,6 +59,7 @@ impl Queued for StateUpdate {
         match self {
             Self::Tf { .. } => None,
             Self::Map(_) => Some(UpdateKey::Map),
+            Self::Occupancy { layer, .. } => Some(UpdateKey::Occupancy(*layer)),
             Self::Camera {
                 index,
                 message: CameraMessage::Info(_),
@@ -66,6 +75,7 @@ impl Queued for StateUpdate {
                 is_static: true,
                 ..
             } | Self::Map(_)
+                | Self::Occupancy { .. }
         )
     }
 
@@ -87,6 +97,7 @@ impl Queued for StateUpdate {
                         .map(|layer| FIXED + 4 * layer.data.len() + layer.layout.dim.len() * FIXED);
                     layers.sum::<usize>() + strings(&map.layers) + strings(&map.basic_layers)
                 }
+                Self::Occupancy { grid, .. } => grid.data.len() + grid.header.frame_id.len(),
                 Self::Camera { message, .. } => match message {
                     CameraMessage::Image(image) => image.data.len() + image.encoding.len(),
                     CameraMessage::Compressed(image) => image.data.len() + image.format.len(),
@@ -251,6 +262,13 @@ impl Worker {
                 Ok(()) => info!(frame = msg.header.frame_id, "map received"),
                 Err(e) => run.warn("map", e),
             },
+            StateUpdate::Occupancy { layer, grid } => {
+                let frame = grid.header.frame_id.clone();
+                match self.pipeline.on_occupancy_grid(layer, grid) {
+                    Ok(()) => info!(frame, ?layer, "occupancy grid map received"),
+                    Err(e) => run.warn("map", e),
+                }
+            }
             StateUpdate::Camera { index, message } => {
                 if let Err(e) = self.pipeline.on_camera(index, message) {
                     run.counters.camera_errors += 1;

@@ -16,8 +16,10 @@ use thiserror::Error;
 use crate::bev::voxelizer::InvalidConfig;
 use crate::config::PerceptionConfig;
 use crate::frontend::{BevFrame, Frontend, FrontendError, MapSource};
+use crate::map::OccupancyLayer;
 use crate::model::ActorForecast;
 use crate::ros::msgs::grid_map_msgs::GridMap;
+use crate::ros::msgs::nav_msgs::OccupancyGrid;
 use crate::ros::msgs::sensor_msgs::PointCloud2;
 use crate::ros::msgs::tf2_msgs::TFMessage;
 use crate::tracking::{InvalidTrackerConfig, TrackUpdate, Tracker, TrackerConfig};
@@ -176,6 +178,15 @@ impl Pipeline {
     /// A new map; replaces the previous one.
     pub fn on_grid_map(&mut self, msg: &GridMap) -> Result<(), FrontendError> {
         self.frontend.on_grid_map(msg)
+    }
+
+    /// A `nav_msgs/OccupancyGrid` of one map layer ([`Frontend::on_occupancy_grid`]).
+    pub fn on_occupancy_grid(
+        &mut self,
+        layer: OccupancyLayer,
+        msg: OccupancyGrid,
+    ) -> Result<(), FrontendError> {
+        self.frontend.on_occupancy_grid(layer, msg)
     }
 
     /// An image or calibration of camera `index` (its place in [`PipelineConfig::cameras`]).

@@ -12,6 +12,7 @@ mod faults;
 mod interop;
 mod late_join;
 mod latency;
+mod map_inputs;
 mod model_outputs;
 mod objects;
 mod player_to_node;

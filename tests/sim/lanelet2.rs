@@ -50,7 +50,7 @@ fn a_simulated_worlds_lanelet2_map_rasterizes_like_its_grid_map() {
     assert!(xml.contains("k='type' v='lanelet'") && xml.contains("k='local_x'"));
     let (map, summary) = MapRaster::from_lanelet2(&xml, &Lanelet2Options::default()).unwrap();
     assert_eq!(summary.skipped, 0, "{:?}", summary.skipped_reasons);
-    assert!(summary.has_elevation);
+    assert!(summary.elevation_m.is_some());
     // The same file placed from lat/lon alone (no local_x/local_y) lands in the same place.
     let stripped = without_local_coordinates(&xml);
     assert!(!stripped.contains("local_x"));

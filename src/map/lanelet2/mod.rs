@@ -36,7 +36,7 @@ use nalgebra::{Vector2, Vector3};
 
 use self::fill::{ring, Coverage, Edge, Grid};
 use self::osm::{OsmDocument, OsmRelation, OsmWay};
-use super::raster::{cell_count, positive};
+use super::raster::{cell_count, positive, RasterLayer};
 use super::{MapError, MapRaster};
 
 pub use projection::LocalCartesian;
@@ -104,7 +104,11 @@ pub struct Lanelet2Summary {
     /// Extent of the layers [m, map frame]: lower corner and size.
     pub min_m: [f64; 2],
     pub size_m: [f64; 2],
-    pub has_elevation: bool,
+    /// Area of the drivable area and of the paint [m²].
+    pub drivable_m2: f64,
+    pub paint_m2: f64,
+    /// Lowest and highest ground [m], when the points carry `ele`.
+    pub elevation_m: Option<[f64; 2]>,
 }
 
 /// A map point: position [m] in the map frame and its `ele`, if any.
@@ -535,14 +539,26 @@ impl MapRaster {
         for quad in &features.paint {
             lane.fill(quad);
         }
+        let (road, lane) = (road.into_layer(), lane.into_layer());
         let elevation = elevation::elevation_layer(&features.heights, &grid);
+        let area_m2 = |layer: &RasterLayer| {
+            layer.values.iter().map(|&v| v as f64).sum::<f64>() * resolution_m * resolution_m
+        };
         summary.min_m = [min_m.x, min_m.y];
         summary.size_m = [rows as f64 * resolution_m, cols as f64 * resolution_m];
-        summary.has_elevation = elevation.is_some();
+        summary.drivable_m2 = area_m2(&road);
+        summary.paint_m2 = area_m2(&lane);
+        summary.elevation_m = elevation.as_ref().map(|layer| {
+            let finite = layer.values.iter().filter(|z| z.is_finite());
+            let (lo, hi) = finite.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &z| {
+                (lo.min(z), hi.max(z))
+            });
+            [lo as f64, hi as f64]
+        });
         let map = MapRaster {
             frame_id: options.frame_id.clone(),
-            road: Some(road.into_layer()),
-            lane: Some(lane.into_layer()),
+            road: Some(road),
+            lane: Some(lane),
             elevation,
         };
         Ok((map, summary))
