@@ -10,7 +10,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-all_targets=(cdr_messages point_cloud camera tf_buffer map_raster mcap_bag sqlite_bag
+all_targets=(cdr_messages point_cloud camera tf_buffer map_raster lanelet2_map mcap_bag sqlite_bag
     bag_metadata ros_params model_weights)
 seconds=${1:?usage: scripts/fuzz.sh SECONDS_PER_TARGET [TARGET...]}
 shift

@@ -9,7 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use interaction_transformer::ablation::{self, AblationEval};
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::bench::{self, BenchConfig};
-use interaction_transformer::bev::render_bev;
+use interaction_transformer::bev::{render_bev, BevGeometry};
 use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::dataset::FrameSelection;
 use interaction_transformer::evaluation::{evaluate_split, SceneMap, SplitEval};
@@ -17,7 +17,7 @@ use interaction_transformer::frontend::MapSource;
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::kitti;
 use interaction_transformer::latency::{self, LatencyOptions};
-use interaction_transformer::map::{Lanelet2Options, MapRaster};
+use interaction_transformer::map::{Lanelet2Options, Lanelet2Summary, MapRaster};
 use interaction_transformer::metrics::EvalRegion;
 use interaction_transformer::node::{run_node, tracker_params};
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
@@ -33,6 +33,7 @@ use interaction_transformer::sim::{
     lanelet2_xml, record_scenario, LidarModel, SimConfig, Split, World,
 };
 use interaction_transformer::train::{self, RunOptions, TrainConfig};
+use nalgebra::Isometry3;
 use tracing_subscriber::EnvFilter;
 
 /// Perception and prediction with the Interaction Transformer (Li et al., IROS 2020).
@@ -182,6 +183,10 @@ enum Command {
         map: PathBuf,
         #[command(flatten)]
         placement: Lanelet2Placement,
+        /// Draw the rasterized road (grey) and paint (white) to this PNG, x to the right and
+        /// y up, at most 4000 pixels a side.
+        #[arg(long)]
+        png: Option<PathBuf>,
     },
     /// Time a whole frame (voxelize → detector → Interaction Transformer) on a simulated scene.
     Bench {
@@ -426,7 +431,10 @@ struct Lanelet2Placement {
 
 impl Lanelet2Placement {
     /// Reads and rasterizes `path`, saying on stderr what it held.
-    fn read(&self, path: &Path) -> Result<MapRaster, Box<dyn std::error::Error>> {
+    fn read(
+        &self,
+        path: &Path,
+    ) -> Result<(MapRaster, Lanelet2Summary), Box<dyn std::error::Error>> {
         let options = Lanelet2Options {
             origin_deg: self.lanelet2_origin,
             resolution_m: self.lanelet2_resolution_m,
@@ -459,7 +467,7 @@ impl Lanelet2Placement {
         for reason in &summary.skipped_reasons {
             eprintln!("  skipped {reason}");
         }
-        Ok(map)
+        Ok((map, summary))
     }
 }
 
@@ -478,10 +486,48 @@ impl MapFileArgs {
     /// The map source these flags ask for; without `--lanelet2`, `default`.
     fn source(&self, default: MapSource) -> Result<MapSource, Box<dyn std::error::Error>> {
         match &self.lanelet2 {
-            Some(path) => Ok(MapSource::Fixed(Arc::new(self.placement.read(path)?))),
+            Some(path) => Ok(MapSource::Fixed(Arc::new(self.placement.read(path)?.0))),
             None => Ok(default),
         }
     }
+}
+
+/// The map's road (grey) and paint (white) as a PNG, x to the right and y up.
+fn draw_map(
+    map: &MapRaster,
+    summary: &Lanelet2Summary,
+    path: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    const MAX_SIDE_PX: f64 = 4000.0;
+    let [width_m, height_m] = summary.size_m;
+    let resolution_m = (width_m.max(height_m) / MAX_SIDE_PX).max(0.1) as f32;
+    let geometry = BevGeometry {
+        x_min_m: 0.0,
+        x_max_m: width_m as f32,
+        y_min_m: 0.0,
+        y_max_m: height_m as f32,
+        resolution_m,
+    };
+    let corner = Isometry3::translation(summary.min_m[0], summary.min_m[1], 0.0);
+    let layers = map.rasterize(&corner, &geometry);
+    let (rows, cols) = (geometry.rows(), geometry.cols());
+    let mut image = image::RgbImage::new(rows as u32, cols as u32);
+    for r in 0..rows {
+        for c in 0..cols {
+            let (road, lane) = (layers.road[r * cols + c], layers.lane[r * cols + c]);
+            let grey = 25.0 + 75.0 * road + 155.0 * lane;
+            let v = grey.clamp(0.0, 255.0) as u8;
+            image.put_pixel(r as u32, (cols - 1 - c) as u32, image::Rgb([v, v, v]));
+        }
+    }
+    image
+        .save(path)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    eprintln!(
+        "drew {} ({rows} × {cols} px at {resolution_m} m)",
+        path.display()
+    );
+    Ok(())
 }
 
 fn parse_lat_lon(text: &str) -> Result<[f64; 2], String> {
@@ -856,8 +902,15 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 println!("tables written to {}", results.display());
             }
         }
-        Command::Lanelet2 { map, placement } => {
-            placement.read(&map)?;
+        Command::Lanelet2 {
+            map,
+            placement,
+            png,
+        } => {
+            let (raster, summary) = placement.read(&map)?;
+            if let Some(path) = png {
+                draw_map(&raster, &summary, &path)?;
+            }
         }
         Command::Bench {
             config,

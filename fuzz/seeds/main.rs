@@ -33,6 +33,24 @@ const CUT_MCAP_BYTES: usize = 64 << 10;
 /// Bytes kept of the committed weights (the whole file is 2 MB; its start is the header).
 const WEIGHTS_PREFIX_BYTES: usize = 4 << 10;
 
+/// Small Lanelet2 maps in the forms the reader knows: a lanelet with a solid and a dashed
+/// bound placed by `local_x`/`local_y`, one placed by lat/lon, a parking multipolygon with a
+/// hole, an Autoware intersection area with a double line and a stop line.
+const LANELET2_SEEDS: [(&str, &str); 3] = [
+    (
+        "lanelet",
+        "<osm version='0.6'><node id='1' lat='49' lon='8.4'><tag k='local_x' v='0'/><tag k='local_y' v='3.5'/><tag k='ele' v='1'/></node><node id='2' lat='49' lon='8.4'><tag k='local_x' v='20'/><tag k='local_y' v='3.5'/><tag k='ele' v='1.5'/></node><node id='3' lat='49.00001' lon='8.4'/><node id='4' lat='49.00001' lon='8.40027'/><way id='10'><nd ref='1'/><nd ref='2'/><tag k='type' v='line_thin'/><tag k='subtype' v='solid'/></way><way id='11'><nd ref='4'/><nd ref='3'/><tag k='type' v='line_thin'/><tag k='subtype' v='dashed'/></way><relation id='20'><member type='way' ref='10' role='left'/><member type='way' ref='11' role='right'/><tag k='type' v='lanelet'/><tag k='subtype' v='road'/></relation></osm>",
+    ),
+    (
+        "parking",
+        "<osm><node id='1' lat='49' lon='8.4'/><node id='2' lat='49' lon='8.4001'/><node id='3' lat='49.0001' lon='8.4001'/><node id='4' lat='49.0001' lon='8.4'/><node id='5' lat='49.00004' lon='8.40004'/><node id='6' lat='49.00004' lon='8.40006'/><node id='7' lat='49.00006' lon='8.40006'/><way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/></way><way id='11'><nd ref='3'/><nd ref='4'/><nd ref='1'/></way><way id='12'><nd ref='5'/><nd ref='6'/><nd ref='7'/><nd ref='5'/></way><relation id='20'><member type='way' ref='10' role='outer'/><member type='way' ref='11' role='outer'/><member type='way' ref='12' role='inner'/><tag k='type' v='multipolygon'/><tag k='subtype' v='parking'/></relation></osm>",
+    ),
+    (
+        "intersection",
+        "<osm><node id='1' lat='0' lon='0'><tag k='local_x' v='-10'/><tag k='local_y' v='-10'/></node><node id='2' lat='0' lon='0'><tag k='local_x' v='10'/><tag k='local_y' v='-10'/></node><node id='3' lat='0' lon='0'><tag k='local_x' v='10'/><tag k='local_y' v='10'/></node><node id='4' lat='0' lon='0'><tag k='local_x' v='-10'/><tag k='local_y' v='10'/></node><way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/><nd ref='4'/><tag k='type' v='intersection_area'/><tag k='area' v='yes'/></way><way id='11'><nd ref='1'/><nd ref='3'/><tag k='type' v='line_thin'/><tag k='subtype' v='solid_dashed'/></way><way id='12'><nd ref='2'/><nd ref='4'/><tag k='type' v='stop_line'/><tag k='width' v='0.3'/></way></osm>",
+    ),
+];
+
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
 fn main() -> Result<()> {
@@ -68,6 +86,9 @@ fn main() -> Result<()> {
             &format!("seed-{name}"),
             &[&config[..], &b"\0"[..], weights].concat(),
         )?;
+    }
+    for (name, map) in LANELET2_SEEDS {
+        corpus.write("lanelet2_map", &format!("seed-{name}"), map.as_bytes())?;
     }
     // The structured targets start from libFuzzer's own inputs.
     for target in ["point_cloud", "tf_buffer", "sqlite_bag"] {

@@ -63,6 +63,19 @@ pub enum MapError {
          to project it from (map.lanelet2_origin_deg)"
     )]
     Lanelet2NoOrigin { node: i64 },
+    #[error(
+        "Lanelet2 map spans {:.0} × {:.0} m: at {resolution_m} m that is more than the \
+         {max_cells} cells rasterized; set map.lanelet2_resolution_m to at least \
+         {resolution_that_fits_m:.2}",
+        size_m[0],
+        size_m[1]
+    )]
+    Lanelet2TooManyCells {
+        size_m: [f64; 2],
+        resolution_m: f64,
+        max_cells: u64,
+        resolution_that_fits_m: f64,
+    },
     #[error("Lanelet2 origin ({lat}, {lon}) is not a latitude and longitude in degrees")]
     Lanelet2BadOrigin { lat: f64, lon: f64 },
     #[error(

@@ -1,7 +1,8 @@
 //! The bag-replay harness on the bundled simulator bags with the committed weights: an answer
 //! for every sweep, boxes where the ground truth is (metrics above a floor), a recorded bag
 //! that reads back with one message per frame on each output topic, vehicles that keep their
-//! track id, and two runs that record the same bytes.
+//! track id, the scene's Lanelet2 map scoring as its GridMap, and two runs that record the same
+//! bytes.
 
 use crate::support;
 
@@ -9,7 +10,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use interaction_transformer::bag::BagReader;
+use interaction_transformer::frontend::MapSource;
 use interaction_transformer::inference::{default_device, TrainedModel};
+use interaction_transformer::map::{Lanelet2Options, MapRaster};
 use interaction_transformer::metrics::AtRecall;
 use interaction_transformer::pipeline::object_uuid;
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
@@ -20,6 +23,7 @@ use interaction_transformer::ros::msgs::autoware_perception_msgs::{
 use interaction_transformer::ros::msgs::interaction_transformer_msgs::PredictedActors;
 use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 use interaction_transformer::ros::msgs::RosMessage;
+use interaction_transformer::sim::{lanelet2_xml, World};
 use support::repo_root;
 
 /// The floor the committed weights must keep on `bags/sim_test_20001` (its frames include the
@@ -227,6 +231,48 @@ fn every_sweep_is_answered_and_the_vehicles_are_found() {
                 .any(|p| *p == interaction_transformer::render::TRUTH),
             "{} shows no ground truth",
             png.display()
+        );
+    }
+}
+
+/// The scene's roads written as Lanelet2 (`itx simulate --seed 20001 --lanelet2`) and given
+/// to the pipeline as the node's `map.lanelet2_path` gives them: the detections score as with
+/// the bag's own GridMap, within 2 AP points at IoU 0.5 and 0.7.
+#[test]
+fn the_scenes_lanelet2_map_scores_as_its_grid_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let osm = dir.path().join("lanelet2_map.osm");
+    std::fs::write(&osm, lanelet2_xml(&World::generate(20001))).unwrap();
+    let (map, _) = MapRaster::from_lanelet2_file(&osm, &Lanelet2Options::default()).unwrap();
+    let options = HarnessOptions {
+        evaluate: true,
+        ..HarnessOptions::default()
+    };
+    let source = bag("sim_test_20001");
+    let with_grid_map = replay(&source, &options);
+    let model = model();
+    let config = PipelineConfig {
+        map: MapSource::Fixed(std::sync::Arc::new(map)),
+        ..PipelineConfig::lidar_only(model.config().perception.clone())
+    };
+    let mut pipeline = Pipeline::new(config, Some(Box::new(model))).unwrap();
+    let with_lanelet2 = harness::run(&[source], &mut pipeline, &options, None).unwrap();
+    assert_eq!(with_lanelet2.counters.frames_without_map, 0);
+    let ap = |summary: &HarnessSummary| -> Vec<f32> {
+        let report = summary.report.as_ref().expect("evaluated");
+        report
+            .average_precision
+            .iter()
+            .map(|a| a.ap.unwrap())
+            .collect()
+    };
+    let (grid, lanelet2) = (ap(&with_grid_map), ap(&with_lanelet2));
+    for (k, (a, b)) in grid.iter().zip(&lanelet2).enumerate() {
+        assert!(
+            (a - b).abs() <= 0.02,
+            "AP #{k}: {:.1} % with the GridMap, {:.1} % with Lanelet2",
+            100.0 * a,
+            100.0 * b
         );
     }
 }

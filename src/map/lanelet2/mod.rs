@@ -21,6 +21,10 @@
 //! - **`elevation`**: [`elevation::elevation_layer`] of the points along the drivable area's
 //!   bounds; absent when no such point has an `ele`.
 //!
+//! The layers cover the map's features and 2 m around them, at most 2²⁶ cells each (256 MB:
+//! 2 km × 2 km at the default 0.25 m, 8 km × 8 km at 1 m); a larger map is refused with the
+//! resolution that would fit.
+//!
 //! Elements that cannot be used (a lanelet without both bounds, a way naming a node that is
 //! not in the file) are skipped and counted in the [`Lanelet2Summary`]; a file with nothing
 //! drivable is an error.
@@ -36,7 +40,7 @@ use nalgebra::{Vector2, Vector3};
 
 use self::fill::{ring, Coverage, Edge, Grid};
 use self::osm::{OsmDocument, OsmRelation, OsmWay};
-use super::raster::{cell_count, positive, RasterLayer};
+use super::raster::{cell_count, positive, RasterLayer, MAX_CELLS};
 use super::{MapError, MapRaster};
 
 pub use projection::LocalCartesian;
@@ -524,7 +528,16 @@ impl MapRaster {
         let size_m = hi - lo + Vector2::repeat(2.0 * MARGIN_M);
         let rows = (size_m.x / resolution_m).ceil() as u64;
         let cols = (size_m.y / resolution_m).ceil() as u64;
-        cell_count(rows, cols)?;
+        cell_count(rows, cols).map_err(|_| {
+            // The finest resolution that fits, rounded up to 5 cm.
+            let fits_m = (size_m.x * size_m.y / MAX_CELLS as f64).sqrt();
+            MapError::Lanelet2TooManyCells {
+                size_m: [size_m.x, size_m.y],
+                resolution_m,
+                max_cells: MAX_CELLS,
+                resolution_that_fits_m: (fits_m / 0.05).ceil() * 0.05,
+            }
+        })?;
         let grid = Grid {
             min_m,
             resolution_m,

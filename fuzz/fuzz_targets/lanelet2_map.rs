@@ -1,0 +1,26 @@
+//! Lanelet2 maps: OSM XML text (seeded with a map the simulator writes and small hand-made
+//! ones) read and rasterized as the node's `map.lanelet2_path` is, at a 1 m resolution so a
+//! fuzzed extent cannot make every execution allocate the full cell budget; the raster is then
+//! resampled into a small BEV grid at the map's origin.
+#![no_main]
+
+use interaction_transformer::map::{Lanelet2Options, MapRaster};
+use interaction_transformer_fuzz::check;
+use libfuzzer_sys::fuzz_target;
+use nalgebra::Isometry3;
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let options = Lanelet2Options {
+        origin_deg: Some([49.0, 8.4]),
+        resolution_m: 1.0,
+        ..Lanelet2Options::default()
+    };
+    if let Ok((raster, summary)) = MapRaster::from_lanelet2(text, &options) {
+        assert!(summary.lanelets + summary.areas > 0, "a raster has something drivable");
+        let [x, y] = summary.min_m;
+        check::rasterize(&raster, &Isometry3::translation(x, y, 0.0));
+    }
+});
