@@ -7,7 +7,7 @@ use std::collections::BTreeSet;
 use std::process::Command;
 
 use interaction_transformer::config::PerceptionConfig;
-use interaction_transformer::node::NodeConfig;
+use interaction_transformer::node::{MapParams, NodeConfig};
 use interaction_transformer::tracking::TrackerConfig;
 use interaction_transformer::train::{ModelParams, TrainParams};
 use serde_json::Value;
@@ -116,6 +116,11 @@ fn the_parameter_reference_lists_every_key_and_no_other() {
     keys(
         "tracker",
         &serde_json::to_value(TrackerConfig::default()).unwrap(),
+        &mut code,
+    );
+    keys(
+        "map",
+        &serde_json::to_value(MapParams::default()).unwrap(),
         &mut code,
     );
     keys(
