@@ -39,6 +39,9 @@
       lanelet2_origin_deg: []
       # Cell side of the rasterized layers [m], [0.05, 2].
       lanelet2_resolution_m: 0.25
+      # Also subscribe ~/input/map/road and ~/input/map/lane (nav_msgs/OccupancyGrid, one
+      # layer each, values 0-100) for map servers that publish occupancy grids.
+      occupancy_grids: false
     # Tracking of the predicted actors across frames (ids in ~/output/actors, UUIDs in
     # ~/output/objects, ~/output/tracked_objects).
     tracker:

@@ -41,8 +41,8 @@ pub struct Subscriptions {
     tf: (String, Subscription<TFMessage>),
     tf_static: (String, Subscription<TFMessage>),
     map: (String, Subscription<GridMap>),
-    road_grid: (String, Subscription<OccupancyGrid>),
-    lane_grid: (String, Subscription<OccupancyGrid>),
+    /// The road and lane `OccupancyGrid`s, when `map.occupancy_grids` asks for them.
+    grids: Option<[(String, Subscription<OccupancyGrid>); 2]>,
     cameras: Vec<CameraSubscriptions>,
 }
 
@@ -77,7 +77,12 @@ fn each<'a, T: RosMessage + Send + Sync + 'static>(
 }
 
 impl Subscriptions {
-    pub fn create(node: &mut Node, args: &NodeArgs, config: &NodeConfig) -> Result<Self, DdsError> {
+    pub fn create(
+        node: &mut Node,
+        args: &NodeArgs,
+        config: &NodeConfig,
+        occupancy_grids: bool,
+    ) -> Result<Self, DdsError> {
         let mut cameras = vec![];
         for name in &config.cameras {
             let (raw_topic, compressed_topic, info_topic) = topics::camera_topics(name);
@@ -107,8 +112,14 @@ impl Subscriptions {
             tf: subscribe(node, args, topics::TF, topics::reliable_qos(100))?,
             tf_static: subscribe(node, args, topics::TF_STATIC, topics::latched_qos(100))?,
             map: subscribe(node, args, topics::MAP, topics::latched_qos(1))?,
-            road_grid: subscribe(node, args, topics::MAP_ROAD, topics::latched_qos(1))?,
-            lane_grid: subscribe(node, args, topics::MAP_LANE, topics::latched_qos(1))?,
+            grids: if occupancy_grids {
+                Some([
+                    subscribe(node, args, topics::MAP_ROAD, topics::latched_qos(1))?,
+                    subscribe(node, args, topics::MAP_LANE, topics::latched_qos(1))?,
+                ])
+            } else {
+                None
+            },
             cameras,
         })
     }
@@ -116,12 +127,14 @@ impl Subscriptions {
     /// The resolved input topics, for the start-up log.
     pub fn describe(&self) -> String {
         format!(
-            "point clouds on {}, map on {} (or road and lane grids on {} and {}), TF on {} and \
-             {}, {} camera(s)",
+            "point clouds on {}, map on {}{}, TF on {} and {}, {} camera(s)",
             self.pointcloud.0,
             self.map.0,
-            self.road_grid.0,
-            self.lane_grid.0,
+            match &self.grids {
+                Some([road, lane]) =>
+                    format!(" (or road and lane grids on {} and {})", road.0, lane.0),
+                None => String::new(),
+            },
             self.tf.0,
             self.tf_static.0,
             self.cameras.len()
@@ -146,19 +159,17 @@ impl Subscriptions {
                 })
             }),
             each(&self.map, move |msg, _| state(StateUpdate::Map(msg))),
-            each(&self.road_grid, move |grid, _| {
-                state(StateUpdate::Occupancy {
-                    layer: OccupancyLayer::Road,
-                    grid,
-                })
-            }),
-            each(&self.lane_grid, move |grid, _| {
-                state(StateUpdate::Occupancy {
-                    layer: OccupancyLayer::Lane,
-                    grid,
-                })
-            }),
         ];
+        if let Some(grids) = &self.grids {
+            for (grid, layer) in grids
+                .iter()
+                .zip([OccupancyLayer::Road, OccupancyLayer::Lane])
+            {
+                streams.push(each(grid, move |grid, _| {
+                    state(StateUpdate::Occupancy { layer, grid })
+                }));
+            }
+        }
         for (index, camera) in self.cameras.iter().enumerate() {
             let update = move |message| state(StateUpdate::Camera { index, message });
             if let Some(raw) = &camera.raw {

@@ -176,7 +176,12 @@ pub fn run_node_with(
     let mut node = context
         .new_node(node_name, NodeOptions::new().enable_rosout(true))
         .map_err(|e| DdsError::create(format!("node `{}`", args.fully_qualified_name()), e))?;
-    let subscriptions = Subscriptions::create(&mut node, args, &settings.node)?;
+    let subscriptions = Subscriptions::create(
+        &mut node,
+        args,
+        &settings.node,
+        settings.map.occupancy_grids,
+    )?;
     let publishers = Publishers::create(&mut node, args, pipeline.has_model())?;
     let spinner = node
         .spinner()

@@ -135,6 +135,10 @@ pub struct MapParams {
     pub lanelet2_origin_deg: Option<Vec<f64>>,
     /// Cell side of the rasterized road and lane layers [m], [0.05, 2].
     pub lanelet2_resolution_m: f64,
+    /// Also subscribe `~/input/map/road` and `~/input/map/lane` (`nav_msgs/OccupancyGrid`,
+    /// one layer each), for map servers that publish occupancy grids. Off by default, so a
+    /// DDS Security policy need not grant topics a stack does not use.
+    pub occupancy_grids: bool,
 }
 
 impl Default for MapParams {
@@ -143,6 +147,7 @@ impl Default for MapParams {
             lanelet2_path: None,
             lanelet2_origin_deg: None,
             lanelet2_resolution_m: Lanelet2Options::default().resolution_m,
+            occupancy_grids: false,
         }
     }
 }

@@ -7,7 +7,7 @@
 //! | `~/input/camera/<name>/image/compressed` | `sensor_msgs/msg/CompressedImage`             | in  | best effort, volatile, keep last 5    |
 //! | `~/input/camera/<name>/camera_info`    | `sensor_msgs/msg/CameraInfo`                    | in  | best effort, volatile, keep last 5    |
 //! | `~/input/map`                          | `grid_map_msgs/msg/GridMap`                     | in  | reliable, transient local, keep last 1 |
-//! | `~/input/map/road`, `~/input/map/lane` | `nav_msgs/msg/OccupancyGrid` (one layer each)   | in  | reliable, transient local, keep last 1 |
+//! | `~/input/map/road`, `~/input/map/lane` | `nav_msgs/msg/OccupancyGrid` (one layer each; with `map.occupancy_grids`) | in | reliable, transient local, keep last 1 |
 //! | `/tf`                                  | `tf2_msgs/msg/TFMessage`                        | in  | reliable, volatile, keep last 100     |
 //! | `/tf_static`                           | `tf2_msgs/msg/TFMessage`                        | in  | reliable, transient local, keep last 100 |
 //! | `~/output/actors`                      | `interaction_transformer_msgs/msg/PredictedActors` | out | reliable, volatile, keep last 1   |

@@ -106,6 +106,8 @@ netns_test!(occupancy_grids_on_the_road_and_lane_topics_are_the_map, domain 57, 
             "~/input/map/road:=/map/road",
             "-r",
             "~/input/map/lane:=/map/lane",
+            "-p",
+            "map.occupancy_grids:=true",
         ],
     );
     let f = &counters.frontend;

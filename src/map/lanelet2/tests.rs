@@ -208,9 +208,18 @@ fn a_map_too_large_for_its_resolution_is_refused() {
         resolution_m: 0.001,
         ..options()
     };
-    let error = MapRaster::from_lanelet2(&one_lanelet(None, "road"), &fine);
+    let error = MapRaster::from_lanelet2(&one_lanelet(None, "road"), &fine).unwrap_err();
+    // 24 m × 7.65 m (the lanelet and 2 m around it) fits 2^26 cells from 1.7 mm on.
+    let MapError::Lanelet2TooManyCells {
+        resolution_that_fits_m,
+        ..
+    } = error
+    else {
+        panic!("{error:?}");
+    };
+    assert_eq!(resolution_that_fits_m, 0.05, "rounded up to 5 cm");
     assert!(
-        matches!(error, Err(MapError::TooManyCells { .. })),
-        "{error:?}"
+        error.to_string().contains("map.lanelet2_resolution_m"),
+        "{error}"
     );
 }
