@@ -23,26 +23,17 @@ esac
 seconds=${1:-30}
 bag=${2:-bags/sim_test_20001}
 
-if [[ -z ${ITX_LATENCY_IN_NETNS:-} ]]; then
-    if [[ -z ${ITX:-} ]]; then
-        features=()
-        ((secure)) && features=(--features security)
-        cargo build --release --quiet "${features[@]}"
-        export ITX=target/release/itx
-    fi
-    export ITX_LATENCY_IN_NETNS=1
-    exec unshare -n bash -c 'ip link set lo up && ip link set lo multicast on && exec "$0" "$@"' \
-        "$0" "$([[ $secure == 1 ]] && echo --secure || echo --plain)" "$seconds" "$bag"
+source scripts/lib/dds_run.sh
+if [[ -z ${ITX_LATENCY_IN_NETNS:-} && -z ${ITX:-} ]]; then
+    features=()
+    ((secure)) && features=(--features security)
+    cargo build --release --quiet "${features[@]}"
+    export ITX=target/release/itx
 fi
+in_private_netns ITX_LATENCY_IN_NETNS "$([[ $secure == 1 ]] && echo --secure || echo --plain)" \
+    "$seconds" "$bag"
 
-work=$(mktemp -d)
-pids=()
-cleanup() {
-    for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-    wait 2>/dev/null || true
-    rm -rf "$work"
-}
-trap cleanup EXIT
+start_scratch
 
 node_enclave=() player_enclave=() probe_enclave=()
 if ((secure)); then

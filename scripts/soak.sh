@@ -22,26 +22,16 @@ cd "$(dirname "$0")/.."
 minutes=${1:-30}
 bag=${2:-bags/sim_test_20001}
 
-if [[ -z ${ITX_SOAK_IN_NETNS:-} ]]; then
-    if [[ -z ${ITX:-} ]]; then
-        cargo build --release --quiet
-        export ITX=target/release/itx
-    fi
-    export ITX_SOAK_IN_NETNS=1
-    exec unshare -n bash -c 'ip link set lo up && ip link set lo multicast on && exec "$0" "$@"' \
-        "$0" "$minutes" "$bag"
+source scripts/lib/dds_run.sh
+if [[ -z ${ITX_SOAK_IN_NETNS:-} && -z ${ITX:-} ]]; then
+    cargo build --release --quiet
+    export ITX=target/release/itx
 fi
+in_private_netns ITX_SOAK_IN_NETNS "$minutes" "$bag"
 
 out=target/soak
 mkdir -p "$out"
-work=$(mktemp -d)
-pids=()
-cleanup() {
-    for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-    wait 2>/dev/null || true
-    rm -rf "$work"
-}
-trap cleanup EXIT
+start_scratch
 
 export RUST_LOG=${RUST_LOG:-warn}
 verdict=0

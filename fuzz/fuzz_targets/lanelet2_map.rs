@@ -1,7 +1,8 @@
-//! Lanelet2 maps: OSM XML text (seeded with a map the simulator writes and small hand-made
-//! ones) read and rasterized as the node's `map.lanelet2_path` is, at a 1 m resolution so a
-//! fuzzed extent cannot make every execution allocate the full cell budget; the raster is then
-//! resampled into a small BEV grid at the map's origin.
+//! Lanelet2 maps: OSM XML text (seeded with small hand-made maps) read and rasterized as the
+//! node's `map.lanelet2_path` is, at 1 m and with at most 2²⁰ cells a layer (the node's budget,
+//! 2²⁶, takes a second to fill in a release build and a minute instrumented: a fuzzed extent
+//! must not make every execution that slow; the budget's refusal is the same code); the raster
+//! is then resampled into a small BEV grid at the map's corner.
 #![no_main]
 
 use interaction_transformer::map::{Lanelet2Options, MapRaster};
@@ -16,6 +17,7 @@ fuzz_target!(|data: &[u8]| {
     let options = Lanelet2Options {
         origin_deg: Some([49.0, 8.4]),
         resolution_m: 1.0,
+        max_cells: 1 << 20,
         ..Lanelet2Options::default()
     };
     if let Ok((raster, summary)) = MapRaster::from_lanelet2(text, &options) {

@@ -83,6 +83,8 @@ pub struct Lanelet2Options {
     pub resolution_m: f64,
     /// The frame the map's coordinates are in.
     pub frame_id: String,
+    /// Most cells a layer may have (at most, and by default, 2²⁶); a larger map is refused.
+    pub max_cells: u64,
 }
 
 impl Default for Lanelet2Options {
@@ -91,6 +93,7 @@ impl Default for Lanelet2Options {
             origin_deg: None,
             resolution_m: 0.25,
             frame_id: "map".into(),
+            max_cells: MAX_CELLS,
         }
     }
 }
@@ -528,16 +531,20 @@ impl MapRaster {
         let size_m = hi - lo + Vector2::repeat(2.0 * MARGIN_M);
         let rows = (size_m.x / resolution_m).ceil() as u64;
         let cols = (size_m.y / resolution_m).ceil() as u64;
-        cell_count(rows, cols).map_err(|_| {
+        let max_cells = options.max_cells.min(MAX_CELLS);
+        let too_many = || {
             // The finest resolution that fits, rounded up to 5 cm.
-            let fits_m = (size_m.x * size_m.y / MAX_CELLS as f64).sqrt();
+            let fits_m = (size_m.x * size_m.y / max_cells as f64).sqrt();
             MapError::Lanelet2TooManyCells {
                 size_m: [size_m.x, size_m.y],
                 resolution_m,
-                max_cells: MAX_CELLS,
+                max_cells,
                 resolution_that_fits_m: (fits_m / 0.05).ceil() * 0.05,
             }
-        })?;
+        };
+        if cell_count(rows, cols).map_err(|_| too_many())? as u64 > max_cells {
+            return Err(too_many());
+        }
         let grid = Grid {
             min_m,
             resolution_m,

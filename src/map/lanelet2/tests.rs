@@ -223,3 +223,22 @@ fn a_map_too_large_for_its_resolution_is_refused() {
         "{error}"
     );
 }
+
+/// Found by the `lanelet2_map` fuzz target (a stall): one node of a parking area moved a
+/// degree of longitude away makes a 73 km × 0.5 km map. Within the cell budget it is a valid
+/// map (about 1 s in a release build); a smaller budget refuses it before anything is filled.
+#[test]
+fn a_far_node_stretches_the_map_to_the_cell_budget_and_no_further() {
+    let text = r#"<osm><node id='1' lat='49' lon='8.4'/><node id='2' lat='49' lon='8.4001'/><node id='3' lat='49.0001' lon='8.4001'/><node id='4' lat='49.0001' lon='8.4'/><node id='5' lat='49.00004' lon='8.40004'/><node id='6' lat='49.00004' lon='8.40006'/><node id='7' lat='49.00006' lon='9.40006'/><way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/></way><way id='11'><nd ref='3'/><nd ref='4'/><nd ref='1'/></way><way id='12'><nd ref='5'/><nd ref='6'/><nd ref='7'/><nd ref='5'/></way><relation id='20'><member type='way' ref='10' role='outer'/><member type='way' ref='11' role='outer'/><member type='way' ref='12' role='inner'/><tag k='type' v='multipolygon'/><tag k='subtype' v='parking'/></relation></osm>"#;
+    let options = Lanelet2Options {
+        origin_deg: Some([49.0, 8.4]),
+        resolution_m: 1.0,
+        max_cells: 1 << 20,
+        ..Lanelet2Options::default()
+    };
+    let error = MapRaster::from_lanelet2(text, &options).unwrap_err();
+    let MapError::Lanelet2TooManyCells { size_m, .. } = error else {
+        panic!("{error:?}");
+    };
+    assert!(size_m[0] > 73_000.0, "{size_m:?}");
+}
