@@ -229,7 +229,7 @@ impl Features {
 }
 
 /// The way of `relation` with `role`, exactly one.
-fn member<'a>(relation: &'a OsmRelation, role: &str) -> Result<i64, String> {
+fn member(relation: &OsmRelation, role: &str) -> Result<i64, String> {
     let mut ways = relation.ways.iter().filter(|(r, _)| r == role);
     match (ways.next(), ways.next()) {
         (Some((_, id)), None) => Ok(*id),
