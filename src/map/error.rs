@@ -76,6 +76,11 @@ pub enum MapError {
         max_cells: u64,
         resolution_that_fits_m: f64,
     },
+    #[error(
+        "Lanelet2 map needs {work:.3e} edge crossings to rasterize, more than the {max_work:.3e} \
+         allowed (ways that run back and forth over the map?)"
+    )]
+    Lanelet2TooComplex { work: f64, max_work: f64 },
     #[error("Lanelet2 origin ({lat}, {lon}) is not a latitude and longitude in degrees")]
     Lanelet2BadOrigin { lat: f64, lon: f64 },
     #[error(

@@ -9,7 +9,7 @@ use nalgebra::{Isometry2, Translation2, Vector2};
 use crate::map::raster::RasterLayer;
 
 /// Samples per cell side (the simulator's map supersamples 3 × 3 too).
-const SUB: usize = 3;
+pub const SUB: usize = 3;
 
 /// A grid of square cells in the map frame: rows along x from `min_m.x`, columns along y from
 /// `min_m.y` (the [`RasterLayer`] convention with an axis-aligned grid).

@@ -70,6 +70,10 @@ const DASH_M: f64 = 3.0;
 const DASH_PERIOD_M: f64 = 9.0;
 /// Heights are sampled along the bounds at least this often [m].
 const HEIGHT_STEP_M: f64 = 1.0;
+/// Most edge crossings the fill may compute (each polygon's edges times the sample rows it
+/// spans, summed): a few seconds. Bounds a file whose few nodes make a huge amount of work
+/// (a way bouncing between two far nodes millions of times).
+const MAX_FILL_WORK: f64 = (1u64 << 31) as f64;
 /// Skipped elements named in the summary; the rest are only counted.
 const SKIPPED_NAMED: usize = 10;
 
@@ -171,13 +175,35 @@ impl From<String> for Unusable {
     }
 }
 
+/// One painted line [m, map frame].
+struct PaintLine {
+    points: Vec<Vector2<f64>>,
+    width_m: f64,
+    dashed: bool,
+}
+
+impl PaintLine {
+    /// The quads that paint it.
+    fn quads(&self) -> Vec<Vec<Edge>> {
+        let pieces = if self.dashed {
+            dashes(&self.points, DASH_M, DASH_PERIOD_M)
+        } else {
+            vec![self.points.clone()]
+        };
+        pieces
+            .iter()
+            .flat_map(|piece| line_quads(piece, self.width_m))
+            .collect()
+    }
+}
+
 /// The rasterizable content of a file.
 #[derive(Default)]
 struct Features {
     /// Drivable polygons, each a set of edges filled even-odd.
     drivable: Vec<Vec<Edge>>,
-    /// Paint, as quads.
-    paint: Vec<Vec<Edge>>,
+    /// Paint: one entry per painted line (two for a double line).
+    paint: Vec<PaintLine>,
     /// Points with heights along the drivable area's bounds.
     heights: Vec<Vector3<f64>>,
     summary: Lanelet2Summary,
@@ -338,6 +364,9 @@ fn dashes(points: &[Vector2<f64>], on_m: f64, period_m: f64) -> Vec<Vec<Vector2<
             let phase = s.rem_euclid(period_m);
             let next_boundary = s - phase + if phase < on_m { on_m } else { period_m };
             let until = next_boundary.min(end);
+            if until <= s {
+                break; // beyond f64's resolution at this station: no dash fits
+            }
             if painted(s) {
                 if current.is_empty() {
                     current.push(at(s));
@@ -454,20 +483,51 @@ fn features(placed: &Placed<'_>) -> Result<Features, MapError> {
                 0.0
             };
             for (k, dashed) in lines.into_iter().enumerate() {
-                let line = offset_line(&xy, if k == 0 { apart_m } else { -apart_m });
-                let pieces = if dashed {
-                    dashes(&line, DASH_M, DASH_PERIOD_M)
-                } else {
-                    vec![line]
-                };
-                for piece in pieces {
-                    features.paint.extend(line_quads(&piece, width_m));
-                }
+                features.paint.push(PaintLine {
+                    points: offset_line(&xy, if k == 0 { apart_m } else { -apart_m }),
+                    width_m,
+                    dashed,
+                });
             }
             features.summary.painted_lines += 1;
         }
     }
     Ok(features)
+}
+
+/// The fill's work for the `drivable` polygons and the `paint` at `resolution_m`, in edge crossings: each polygon's edges
+/// times the sample rows it spans; each painted segment as a quad of 4 edges (per dash when
+/// dashed).
+fn fill_work(drivable: &[Vec<Edge>], paint: &[PaintLine], resolution_m: f64) -> f64 {
+    let rows_per_m = fill::SUB as f64 / resolution_m;
+    let x_span = |xs: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        });
+        (hi - lo).max(0.0)
+    };
+    let drivable: f64 = drivable
+        .iter()
+        .map(|edges| {
+            let span = x_span(&mut edges.iter().flat_map(|(a, b)| [a.x, b.x]));
+            (span * rows_per_m + 1.0) * edges.len() as f64
+        })
+        .sum();
+    let paint: f64 = paint
+        .iter()
+        .flat_map(|line| {
+            line.points.windows(2).map(move |w| {
+                let quad_rows = ((w[1].x - w[0].x).abs() + line.width_m) * rows_per_m + 1.0;
+                let dashes = if line.dashed {
+                    (w[1] - w[0]).norm() / DASH_PERIOD_M + 1.0
+                } else {
+                    1.0
+                };
+                4.0 * (quad_rows + dashes)
+            })
+        })
+        .sum();
+    drivable + paint
 }
 
 impl MapRaster {
@@ -511,9 +571,9 @@ impl MapRaster {
         let corners = features
             .drivable
             .iter()
-            .chain(&features.paint)
             .flatten()
-            .flat_map(|(a, b)| [a, b]);
+            .flat_map(|(a, b)| [a, b])
+            .chain(features.paint.iter().flat_map(|line| &line.points));
         let (lo, hi) = corners.fold(
             (
                 Vector2::repeat(f64::INFINITY),
@@ -555,9 +615,18 @@ impl MapRaster {
         for polygon in &features.drivable {
             road.fill(polygon);
         }
+        let work = fill_work(&features.drivable, &features.paint, resolution_m);
+        if work > MAX_FILL_WORK {
+            return Err(MapError::Lanelet2TooComplex {
+                work,
+                max_work: MAX_FILL_WORK,
+            });
+        }
         let mut lane = Coverage::new(grid);
-        for quad in &features.paint {
-            lane.fill(quad);
+        for line in &features.paint {
+            for quad in line.quads() {
+                lane.fill(&quad);
+            }
         }
         let (road, lane) = (road.into_layer(), lane.into_layer());
         let elevation = elevation::elevation_layer(&features.heights, &grid);

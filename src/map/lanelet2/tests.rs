@@ -93,18 +93,23 @@ fn lat_lon_nodes_land_where_their_local_coordinates_would() {
     };
     let geodetic =
         MapRaster::from_lanelet2(&one_lanelet(Some(&plane), "road"), &projected).unwrap();
-    assert_eq!(
-        local.1.min_m.map(|v| v.round()),
-        geodetic.1.min_m.map(|v| v.round())
+    for k in 0..2 {
+        assert!(
+            (local.1.min_m[k] - geodetic.1.min_m[k]).abs() < 1e-3,
+            "{:?}",
+            geodetic.1
+        );
+        assert!(
+            (local.1.size_m[k] - geodetic.1.size_m[k]).abs() <= 0.1 + 1e-6,
+            "{:?}",
+            geodetic.1
+        );
+    }
+    let (a, b) = (local.1.drivable_m2, geodetic.1.drivable_m2);
+    assert!(
+        (a - b).abs() < 0.005 * a,
+        "{a} m² placed locally, {b} m² from lat/lon"
     );
-    let (a, b) = (local.0.road.unwrap(), geodetic.0.road.unwrap());
-    let differing = a
-        .values
-        .iter()
-        .zip(&b.values)
-        .filter(|(x, y)| x != y)
-        .count();
-    assert!(differing * 100 < a.values.len(), "{differing} cells differ");
     // Without the origin, lat/lon alone cannot be placed.
     let error = MapRaster::from_lanelet2(&one_lanelet(Some(&plane), "road"), &options());
     assert!(
@@ -241,4 +246,23 @@ fn a_far_node_stretches_the_map_to_the_cell_budget_and_no_further() {
         panic!("{error:?}");
     };
     assert!(size_m[0] > 73_000.0, "{size_m:?}");
+}
+
+/// A way running back and forth between two nodes 2 km apart, 100 000 times: a small file
+/// whose fill would take minutes. It is refused before anything is filled.
+#[test]
+fn a_way_that_runs_back_and_forth_is_refused_before_it_is_filled() {
+    let points = nodes(&[(1, 0.0, 0.0, 0.0), (2, 2000.0, 0.0, 0.0)], None);
+    let refs = "<nd ref='1'/><nd ref='2'/>".repeat(100_000);
+    let text = format!(
+        "<osm>{points}<way id='10'>{refs}<tag k='type' v='line_thin'/></way>
+         <way id='11'><nd ref='1'/><nd ref='2'/><tag k='type' v='intersection_area'/></way></osm>"
+    );
+    let started = std::time::Instant::now();
+    let error = MapRaster::from_lanelet2(&text, &Lanelet2Options::default()).unwrap_err();
+    assert!(
+        matches!(error, MapError::Lanelet2TooComplex { .. }),
+        "{error:?}"
+    );
+    println!("refused in {:?}", started.elapsed());
 }
