@@ -24,12 +24,16 @@ pub struct BagInfo {
 impl BagInfo {
     /// Total size of the storage files in bytes.
     pub fn bag_size_bytes(&self) -> u64 {
-        self.files.iter().map(|(_, size)| size).sum()
+        self.files
+            .iter()
+            .fold(0, |total, (_, size)| total.saturating_add(*size))
     }
 
-    /// Messages on all topics.
+    /// Messages on all topics (saturating: the counts are what a file claims).
     pub fn message_count(&self) -> u64 {
-        self.topics.iter().map(|t| t.message_count).sum()
+        self.topics
+            .iter()
+            .fold(0, |total, t| total.saturating_add(t.message_count))
     }
 
     /// Time from the first to the last message, in nanoseconds.

@@ -377,8 +377,9 @@ fn missing_files_and_non_bags_are_refused_at_open() {
 }
 
 /// The inputs `scripts/fuzz.sh` found (`docs/fuzzing.md`): mutated small bags whose summary
-/// records claim gigabytes inside (a schema's name, a channel's metadata). Read under the
-/// capped allocator of this test binary, they end in an error or a scan, not an allocation.
+/// records claim gigabytes inside (a schema's name, a channel's metadata), and one whose
+/// channels claim message counts that overflow their sum. Read under the capped allocator of
+/// this test binary, they end in an error or a scan, not an allocation or a panic.
 #[test]
 fn fuzzer_found_mcap_files_are_read_without_huge_allocations() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/sensors/fuzz_regressions");
@@ -387,9 +388,12 @@ fn fuzzer_found_mcap_files_are_read_without_huge_allocations() {
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
-    assert_eq!(files.len(), 2);
+    assert_eq!(files.len(), 3);
     for file in files {
         if let Ok(reader) = BagReader::open(&file) {
+            // `mcap_counts_*`: channels claiming message counts that overflow a u64 sum.
+            let info = reader.info();
+            let _ = (info.message_count(), info.bag_size_bytes());
             let _ = drain(&reader);
         }
     }

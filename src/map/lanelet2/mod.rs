@@ -36,7 +36,7 @@ mod projection;
 
 use std::path::Path;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 
 use self::fill::{ring, Coverage, Edge, Grid};
 use self::osm::{OsmDocument, OsmRelation, OsmWay};
@@ -68,10 +68,8 @@ const DOUBLE_LINE_GAP_M: f64 = 0.09;
 /// Dashed lines: this much paint [m] at the start of every period [m].
 const DASH_M: f64 = 3.0;
 const DASH_PERIOD_M: f64 = 9.0;
-/// Heights are sampled along the bounds at least this often [m].
-const HEIGHT_STEP_M: f64 = 1.0;
 /// Most edge crossings the fill may compute (each polygon's edges times the sample rows it
-/// spans, summed): a few seconds. Bounds a file whose few nodes make a huge amount of work
+/// spans, summed, and the steps along the bounds' heights): a few seconds. Bounds a file whose few nodes make a huge amount of work
 /// (a way bouncing between two far nodes millions of times).
 const MAX_FILL_WORK: f64 = (1u64 << 31) as f64;
 /// Skipped elements named in the summary; the rest are only counted.
@@ -204,8 +202,8 @@ struct Features {
     drivable: Vec<Vec<Edge>>,
     /// Paint: one entry per painted line (two for a double line).
     paint: Vec<PaintLine>,
-    /// Points with heights along the drivable area's bounds.
-    heights: Vec<Vector3<f64>>,
+    /// Closed rings along the drivable area's bounds whose points carry heights.
+    heights: Vec<Vec<MapPoint>>,
     summary: Lanelet2Summary,
 }
 
@@ -231,19 +229,10 @@ impl Features {
         }
     }
 
-    /// Heights along the closed ring `points`.
+    /// The closed ring `points`, for the heights along it (when any point has one).
     fn add_heights(&mut self, points: &[MapPoint]) {
-        for (a, b) in points.iter().zip(points.iter().cycle().skip(1)) {
-            let ((pa, Some(za)), (pb, Some(zb))) = (a, b) else {
-                continue;
-            };
-            let steps = ((pb - pa).norm() / HEIGHT_STEP_M).ceil().max(1.0) as usize;
-            for k in 0..steps {
-                let t = k as f64 / steps as f64;
-                let p = pa + (pb - pa) * t;
-                self.heights
-                    .push(Vector3::new(p.x, p.y, za + (zb - za) * t));
-            }
+        if points.iter().any(|(_, z)| z.is_some()) {
+            self.heights.push(points.to_vec());
         }
     }
 
@@ -615,7 +604,8 @@ impl MapRaster {
         for polygon in &features.drivable {
             road.fill(polygon);
         }
-        let work = fill_work(&features.drivable, &features.paint, resolution_m);
+        let work = fill_work(&features.drivable, &features.paint, resolution_m)
+            + elevation::walk_work(&features.heights);
         if work > MAX_FILL_WORK {
             return Err(MapError::Lanelet2TooComplex {
                 work,

@@ -266,3 +266,22 @@ fn a_way_that_runs_back_and_forth_is_refused_before_it_is_filled() {
     );
     println!("refused in {:?}", started.elapsed());
 }
+
+/// Found by the `lanelet2_map` fuzz target (an allocation over 1 GiB): a node at
+/// `local_x` = 5.6e94 m. The heights along its edges were sampled every metre into a list
+/// before the map's size was checked; now they are walked after it, into the coarse grid.
+#[test]
+fn a_node_at_an_absurd_position_is_refused_without_sampling_its_edges() {
+    let text = r#"<osm version='0.6'><node id='1' lat='49' lon='8.4'><tag k='local_x' v='055555555555555555555555555555555555555555555555555555555555555555555555555555555555555555555555'/><tag k='local_y' v='6.5'/><tag k='ele' v='1'/></node><node id='2' lat='49' lon='8.4'><tag k='mocal_l_y' v='3.5'/><tag k='ele' v='1.5'/></node><node id='3' lat='49.00002' lon='8.4'/><node id='4' lat='49.00001' lon='8.40027'/><way id='10'><nd ref='1'/><nd ref='2'/><tag k='type' v='line_thin'/><tag k='subnype' v='solid'/></way><way id='11'><nd ref='4'/><nd ref='3'/><tag k='type' v='line_thin'/><tag k='subtype' v='dashe#'/></way><relation id='20'><member type='way' ref='10' role='left'/><member type='way' ref='11' role='right'/><tag k='type' v='lanelet'/><tag k='subtype' v='road'/></relation></osm>"#;
+    let options = Lanelet2Options {
+        origin_deg: Some([49.0, 8.4]),
+        resolution_m: 1.0,
+        max_cells: 1 << 20,
+        ..Lanelet2Options::default()
+    };
+    let error = MapRaster::from_lanelet2(text, &options).unwrap_err();
+    assert!(
+        matches!(error, MapError::Lanelet2TooManyCells { .. }),
+        "{error:?}"
+    );
+}
