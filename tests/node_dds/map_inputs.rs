@@ -118,30 +118,13 @@ netns_test!(occupancy_grids_on_the_road_and_lane_topics_are_the_map, domain 57, 
 netns_test!(a_lanelet2_file_is_the_map_without_any_map_message, domain 58, {
     let bag = synthetic_bag();
     let (x, y) = first_ego_xy(&bag);
-    let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
-    let nodes: String = corners
+    let corners: Vec<_> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
         .iter()
-        .enumerate()
-        .map(|(i, (sx, sy))| {
-            format!(
-                "<node id='{}' lat='0' lon='0'><tag k='local_x' v='{}'/>\
-                 <tag k='local_y' v='{}'/></node>",
-                i + 1,
-                x + sx * HALF_SIDE_M,
-                y + sy * HALF_SIDE_M
-            )
-        })
+        .map(|(sx, sy)| (x + sx * HALF_SIDE_M, y + sy * HALF_SIDE_M))
         .collect();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("lanelet2_map.osm");
-    std::fs::write(
-        &path,
-        format!(
-            "<osm>{nodes}<way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/><nd ref='4'/>\
-             <tag k='type' v='intersection_area'/><tag k='area' v='yes'/></way></osm>"
-        ),
-    )
-    .unwrap();
+    std::fs::write(&path, crate::support::lanelet2_polygon(&corners, None)).unwrap();
     let param = format!("map.lanelet2_path:={}", path.display());
     let mut probe = Probe::new("no_map_server");
     let counters = three_frames(&mut probe, &bag, &["-r", "~/input/pointcloud:=/lidar", "-p", &param]);

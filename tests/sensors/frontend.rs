@@ -6,7 +6,7 @@ use crate::support;
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::bev::{BevGeometry, BevTensor, VoxelizerConfig};
 use interaction_transformer::config::PerceptionConfig;
-use interaction_transformer::frontend::{Frontend, FrontendError, MapSource};
+use interaction_transformer::frontend::{BevFrame, Frontend, FrontendError, MapSource};
 use interaction_transformer::map::{Lanelet2Options, MapRaster};
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::replay::replay_frames;
@@ -341,15 +341,10 @@ fn grid_map() -> GridMap {
     }
 }
 
-#[test]
-fn map_channels_and_ground_height_come_from_the_grid_map() {
-    let mut frontend = Frontend::new(config()).unwrap();
-    frontend
-        .on_tf(&tf("base_link", "lidar", 0, &base_from_lidar()), true)
-        .unwrap();
-    feed_tf(&mut frontend, 0, 40_000_000);
-    frontend.on_grid_map(&grid_map()).unwrap();
-    // 1.5 m above base_link = 0.5 m above the 1 m ground: the centre of Z bin 0.
+/// Builds the frame of one point 1.5 m above base_link at (5.25, −3.25) — 0.5 m above
+/// [`grid_map`]'s 1 m ground, the centre of Z bin 0 — and checks it sees that map: the ground
+/// subtracted, road on the map's +y half.
+fn assert_frame_sees_the_grid_maps_ground_and_road(frontend: &mut Frontend) -> BevFrame<'_> {
     let p = base_from_lidar().inverse() * Point3::new(5.25, -3.25, 1.5);
     let frame = frontend
         .on_point_cloud(&cloud(0, &[[p.x as f32, p.y as f32, p.z as f32]]))
@@ -370,6 +365,20 @@ fn map_channels_and_ground_height_come_from_the_grid_map() {
     );
     assert_eq!(channel_value(frame.tensor, road, left.0, left.1), 1.0);
     assert_eq!(channel_value(frame.tensor, road, right.0, right.1), 0.0);
+    frame
+}
+
+#[test]
+fn map_channels_and_ground_height_come_from_the_grid_map() {
+    let mut frontend = Frontend::new(config()).unwrap();
+    frontend
+        .on_tf(&tf("base_link", "lidar", 0, &base_from_lidar()), true)
+        .unwrap();
+    feed_tf(&mut frontend, 0, 40_000_000);
+    frontend.on_grid_map(&grid_map()).unwrap();
+    let frame = assert_frame_sees_the_grid_maps_ground_and_road(&mut frontend);
+    let road = config().bev.road_channel().unwrap();
+    let left = config().bev.grid.cell_of(0.25, 10.25).unwrap();
     assert_eq!(
         channel_value(frame.tensor, road + 1, left.0, left.1),
         0.0,
@@ -408,29 +417,15 @@ fn a_front_end_ignoring_maps_builds_frames_without_one() {
     );
 }
 
-/// [`grid_map`] as a Lanelet2 map: a parking area over the map's +y half, its corners 1 m
-/// high.
+/// [`grid_map`] as a Lanelet2 map: drivable over the map's +y half, its corners 1 m high.
 fn lanelet2_map() -> MapRaster {
     let c = map_from_base(0.0).translation.vector;
     let corners = [(-30.0, 0.0), (30.0, 0.0), (30.0, 30.0), (-30.0, 30.0)];
-    let nodes: String = corners
+    let corners: Vec<_> = corners
         .iter()
-        .enumerate()
-        .map(|(i, (dx, dy))| {
-            format!(
-                "<node id='{}' lat='0' lon='0'><tag k='local_x' v='{}'/>\
-                 <tag k='local_y' v='{}'/><tag k='ele' v='1'/></node>",
-                i + 1,
-                c.x + dx,
-                c.y + dy
-            )
-        })
+        .map(|(dx, dy)| (c.x + dx, c.y + dy))
         .collect();
-    let text = format!(
-        "<osm>{nodes}<way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/><nd ref='4'/>\
-         <nd ref='1'/></way><relation id='20'><member type='way' ref='10' role='outer'/>\
-         <tag k='type' v='multipolygon'/><tag k='subtype' v='parking'/></relation></osm>"
-    );
+    let text = support::lanelet2_polygon(&corners, Some(1.0));
     MapRaster::from_lanelet2(&text, &Lanelet2Options::default())
         .unwrap()
         .0
@@ -449,24 +444,8 @@ fn a_lanelet2_map_gives_the_map_channels_and_map_messages_are_dropped() {
     let mut everywhere = grid_map();
     everywhere.data[1] = everywhere.data[0].clone();
     frontend.on_grid_map(&everywhere).unwrap();
-    let p = base_from_lidar().inverse() * Point3::new(5.25, -3.25, 1.5);
-    let frame = frontend
-        .on_point_cloud(&cloud(0, &[[p.x as f32, p.y as f32, p.z as f32]]))
-        .unwrap();
-    assert!(frame.map_used);
-    let grid = config().bev.grid;
-    let (r, c) = grid.cell_of(5.25, -3.25).unwrap();
-    assert!(
-        (channel_value(frame.tensor, 0, r, c) - 1.0).abs() < 1e-3,
-        "ground from the nodes' ele subtracted"
-    );
-    let road = config().bev.road_channel().unwrap();
-    let (left, right) = (
-        grid.cell_of(0.25, 10.25).unwrap(),
-        grid.cell_of(0.25, -10.25).unwrap(),
-    );
-    assert_eq!(channel_value(frame.tensor, road, left.0, left.1), 1.0);
-    assert_eq!(channel_value(frame.tensor, road, right.0, right.1), 0.0);
+    // The ground from the nodes' `ele`, the road from the polygon.
+    assert_frame_sees_the_grid_maps_ground_and_road(&mut frontend);
     // A new drive keeps the file's map.
     let mut pipeline = Pipeline::new(
         PipelineConfig {

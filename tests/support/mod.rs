@@ -14,6 +14,32 @@ pub fn repo_root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// A Lanelet2 map (OSM XML) holding one Autoware `intersection_area` polygon (drivable)
+/// through `corners` [m], placed by `local_x`/`local_y` in `map`, every point at height `ele_m`
+/// when one is given.
+pub fn lanelet2_polygon(corners: &[(f64, f64)], ele_m: Option<f64>) -> String {
+    let ele = ele_m.map_or(String::new(), |z| format!("<tag k='ele' v='{z}'/>"));
+    let nodes: String = corners
+        .iter()
+        .enumerate()
+        .map(|(i, (x, y))| {
+            format!(
+                "<node id='{}' lat='0' lon='0'><tag k='local_x' v='{x}'/>\
+                 <tag k='local_y' v='{y}'/>{ele}</node>",
+                i + 1
+            )
+        })
+        .collect();
+    let refs: String = (1..=corners.len())
+        .map(|id| format!("<nd ref='{id}'/>"))
+        .collect();
+    format!(
+        "<osm>{nodes}<way id='{}'>{refs}<tag k='type' v='intersection_area'/>\
+         <tag k='area' v='yes'/></way></osm>",
+        corners.len() + 1
+    )
+}
+
 /// A Python interpreter with the packages of `tests/requirements.txt`.
 ///
 /// `ITX_TEST_PYTHON` names one explicitly; otherwise a virtual environment is created under

@@ -183,12 +183,10 @@ struct PaintLine {
 impl PaintLine {
     /// The quads that paint it.
     fn quads(&self) -> Vec<Vec<Edge>> {
-        let pieces = if self.dashed {
-            dashes(&self.points, DASH_M, DASH_PERIOD_M)
-        } else {
-            vec![self.points.clone()]
-        };
-        pieces
+        if !self.dashed {
+            return line_quads(&self.points, self.width_m);
+        }
+        dashes(&self.points, DASH_M, DASH_PERIOD_M)
             .iter()
             .flat_map(|piece| line_quads(piece, self.width_m))
             .collect()

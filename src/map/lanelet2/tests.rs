@@ -229,19 +229,23 @@ fn a_map_too_large_for_its_resolution_is_refused() {
     );
 }
 
+/// How the `lanelet2_map` fuzz target reads its inputs.
+fn fuzz_target_options() -> Lanelet2Options {
+    Lanelet2Options {
+        origin_deg: Some([49.0, 8.4]),
+        resolution_m: 1.0,
+        max_cells: 1 << 20,
+        ..Lanelet2Options::default()
+    }
+}
+
 /// Found by the `lanelet2_map` fuzz target (a stall): one node of a parking area moved a
 /// degree of longitude away makes a 73 km × 0.5 km map. Within the cell budget it is a valid
 /// map (about 1 s in a release build); a smaller budget refuses it before anything is filled.
 #[test]
 fn a_far_node_stretches_the_map_to_the_cell_budget_and_no_further() {
     let text = r#"<osm><node id='1' lat='49' lon='8.4'/><node id='2' lat='49' lon='8.4001'/><node id='3' lat='49.0001' lon='8.4001'/><node id='4' lat='49.0001' lon='8.4'/><node id='5' lat='49.00004' lon='8.40004'/><node id='6' lat='49.00004' lon='8.40006'/><node id='7' lat='49.00006' lon='9.40006'/><way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/></way><way id='11'><nd ref='3'/><nd ref='4'/><nd ref='1'/></way><way id='12'><nd ref='5'/><nd ref='6'/><nd ref='7'/><nd ref='5'/></way><relation id='20'><member type='way' ref='10' role='outer'/><member type='way' ref='11' role='outer'/><member type='way' ref='12' role='inner'/><tag k='type' v='multipolygon'/><tag k='subtype' v='parking'/></relation></osm>"#;
-    let options = Lanelet2Options {
-        origin_deg: Some([49.0, 8.4]),
-        resolution_m: 1.0,
-        max_cells: 1 << 20,
-        ..Lanelet2Options::default()
-    };
-    let error = MapRaster::from_lanelet2(text, &options).unwrap_err();
+    let error = MapRaster::from_lanelet2(text, &fuzz_target_options()).unwrap_err();
     let MapError::Lanelet2TooManyCells { size_m, .. } = error else {
         panic!("{error:?}");
     };
@@ -273,13 +277,7 @@ fn a_way_that_runs_back_and_forth_is_refused_before_it_is_filled() {
 #[test]
 fn a_node_at_an_absurd_position_is_refused_without_sampling_its_edges() {
     let text = r#"<osm version='0.6'><node id='1' lat='49' lon='8.4'><tag k='local_x' v='055555555555555555555555555555555555555555555555555555555555555555555555555555555555555555555555'/><tag k='local_y' v='6.5'/><tag k='ele' v='1'/></node><node id='2' lat='49' lon='8.4'><tag k='mocal_l_y' v='3.5'/><tag k='ele' v='1.5'/></node><node id='3' lat='49.00002' lon='8.4'/><node id='4' lat='49.00001' lon='8.40027'/><way id='10'><nd ref='1'/><nd ref='2'/><tag k='type' v='line_thin'/><tag k='subnype' v='solid'/></way><way id='11'><nd ref='4'/><nd ref='3'/><tag k='type' v='line_thin'/><tag k='subtype' v='dashe#'/></way><relation id='20'><member type='way' ref='10' role='left'/><member type='way' ref='11' role='right'/><tag k='type' v='lanelet'/><tag k='subtype' v='road'/></relation></osm>"#;
-    let options = Lanelet2Options {
-        origin_deg: Some([49.0, 8.4]),
-        resolution_m: 1.0,
-        max_cells: 1 << 20,
-        ..Lanelet2Options::default()
-    };
-    let error = MapRaster::from_lanelet2(text, &options).unwrap_err();
+    let error = MapRaster::from_lanelet2(text, &fuzz_target_options()).unwrap_err();
     assert!(
         matches!(error, MapError::Lanelet2TooManyCells { .. }),
         "{error:?}"
