@@ -4,14 +4,67 @@
 
 use parry2d::math::Vector;
 use parry2d::transformation::{convex_hull, convex_polygons_intersection_points};
+use serde::{Deserialize, Serialize};
 
 /// Vehicle classes (the simulator's and nuScenes' vehicle labels).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum VehicleClass {
     Car,
     Van,
     Truck,
     Bus,
+}
+
+impl VehicleClass {
+    /// Every class, in the order of the classification head's outputs and of
+    /// [`ClassProbabilities`].
+    pub const ALL: [Self; 4] = [Self::Car, Self::Van, Self::Truck, Self::Bus];
+
+    /// Position in [`Self::ALL`].
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Lower-case name, as tables and logs print it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Car => "car",
+            Self::Van => "van",
+            Self::Truck => "truck",
+            Self::Bus => "bus",
+        }
+    }
+}
+
+/// The probability of each [`VehicleClass`], in [`VehicleClass::ALL`] order; they sum to 1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassProbabilities(pub [f32; 4]);
+
+impl ClassProbabilities {
+    pub fn of(&self, class: VehicleClass) -> f32 {
+        self.0[class.index()]
+    }
+
+    /// The most probable class and its probability (the first of equals).
+    pub fn best(&self) -> (VehicleClass, f32) {
+        VehicleClass::ALL.into_iter().map(|c| (c, self.of(c))).fold(
+            (VehicleClass::Car, f32::NEG_INFINITY),
+            |best, next| {
+                if next.1 > best.1 {
+                    next
+                } else {
+                    best
+                }
+            },
+        )
+    }
+
+    /// The best class if it is at least `min_probability` likely; `None` (unknown) otherwise.
+    pub fn confident(&self, min_probability: f32) -> Option<VehicleClass> {
+        let (class, p) = self.best();
+        (p >= min_probability).then_some(class)
+    }
 }
 
 /// A box on the ground plane: centre [m], size [m] and heading [rad] (counter-clockwise from

@@ -223,6 +223,7 @@ pub fn frame_eval(forecasts: &[ActorForecast], ground_truth: Vec<EvalActor>) -> 
         .map(|forecast| EvalDetection {
             bbox: forecast.bbox,
             score: forecast.score,
+            class: forecast.class_probabilities.map(|p| p.best().0),
             future: forecast
                 .waypoints
                 .iter()
@@ -480,6 +481,7 @@ mod tests {
             },
             score,
             class: None,
+            class_probabilities: None,
             waypoints: waypoints
                 .iter()
                 .enumerate()
@@ -497,6 +499,7 @@ mod tests {
     fn forecasts_become_detections_and_truth_is_kept() {
         let truth = vec![EvalActor {
             track_id: 1,
+            class: None,
             bbox: BevBox {
                 x_m: 3.0,
                 y_m: 4.0,

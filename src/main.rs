@@ -32,6 +32,7 @@ use interaction_transformer::shutdown::ShutdownSignal;
 use interaction_transformer::sim::{
     lanelet2_xml, record_scenario, LidarModel, SimConfig, Split, World,
 };
+use interaction_transformer::train::classifier::{train_classifier, ClassifierOptions};
 use interaction_transformer::train::{self, RunOptions, TrainConfig};
 use nalgebra::Isometry3;
 use tracing_subscriber::EnvFilter;
@@ -126,6 +127,37 @@ enum Command {
         /// frames; `--params` must describe the same model apart from `model.collision_weight`.
         #[arg(long)]
         freeze_detector: bool,
+    },
+    /// Add a vehicle classification head (car, van, truck, bus) to a trained model, trained on
+    /// its frozen detector's features; boxes, scores and trajectories stay the model's.
+    TrainClassifier {
+        /// The trained model to add the head to.
+        #[arg(long, default_value = "weights/compact")]
+        base: PathBuf,
+        /// Folder for the model with the head (`model.bpk`, `config.json`, `classifier.json`).
+        #[arg(long)]
+        out: PathBuf,
+        /// Scenes of the train split to learn from (half of them without their map).
+        #[arg(long, default_value_t = 384)]
+        train_scenes: u64,
+        /// Scenes of the val split for the confusion matrix.
+        #[arg(long, default_value_t = 32)]
+        val_scenes: u64,
+        /// Labelled frames (10 Hz) per scene.
+        #[arg(long, default_value_t = 4)]
+        frames_per_scene: usize,
+        /// Adam steps of 512 feature rows.
+        #[arg(long, default_value_t = 6000)]
+        steps: usize,
+        /// A detection whose best class is less likely than this is published as unknown.
+        #[arg(long, default_value_t = 0.5)]
+        min_confidence: f32,
+        /// Width of the head's hidden layer.
+        #[arg(long, default_value_t = 64)]
+        hidden_channels: usize,
+        /// Seeds the head's init and the row order.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
     },
     /// Train the paper's ablation variants (Tables III, IV) on a trained model's frozen
     /// detector, each into `OUT/<name>/`; finished variants are skipped, partial ones resumed.
@@ -854,6 +886,32 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 summary.next_step,
                 out.display()
             );
+        }
+        Command::TrainClassifier {
+            base,
+            out,
+            train_scenes,
+            val_scenes,
+            frames_per_scene,
+            steps,
+            min_confidence,
+            hidden_channels,
+            seed,
+        } => {
+            let base = TrainedModel::load(&base, &default_device())?;
+            let options = ClassifierOptions {
+                train_scenes,
+                val_scenes,
+                frames_per_scene,
+                steps,
+                min_confidence,
+                hidden_channels,
+                seed,
+                ..ClassifierOptions::default()
+            };
+            let report = train_classifier(&base, &options, &out, true)?;
+            println!("{report}");
+            println!("model with the classification head in {}", out.display());
         }
         Command::Ablate {
             base,

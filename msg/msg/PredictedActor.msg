@@ -2,6 +2,8 @@
 # The actor's track: the same id in every frame while it is tracked, never reused within a run;
 # 0 when it joined no track (a score below tracker.min_birth_score, or tracker.max_tracks live).
 uint32 track_id
+# The model's classification head's most probable vehicle class; UNKNOWN when that class is
+# less likely than the head's min_confidence, or the model has no classification head.
 ActorClass classification
 # Detection confidence in [0, 1].
 float32 score

@@ -211,6 +211,7 @@ mod tests {
     fn label(x_m: f32, y_m: f32, yaw_rad: f32) -> ActorLabel {
         ActorLabel {
             bbox: BevBox::new(x_m, y_m, 4.0, 2.0, yaw_rad),
+            class: None,
             future: vec![[x_m + 1.0, y_m + 0.5, yaw_rad + 0.1]],
             future_valid: vec![true],
         }

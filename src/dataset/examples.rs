@@ -357,6 +357,7 @@ pub fn ground_truth_in_base(
             Ok(EvalActor {
                 track_id: actor.track_id,
                 bbox,
+                class: actor.classification.vehicle_class(),
                 num_lidar_points: actor.num_lidar_points,
                 future,
             })
@@ -386,6 +387,7 @@ fn training_labels(actors: Vec<EvalActor>, grid: &BevGeometry) -> Vec<ActorLabel
         .filter(|a| a.num_lidar_points > 0 && grid.cell_of(a.bbox.x_m, a.bbox.y_m).is_some())
         .map(|a| ActorLabel {
             bbox: a.bbox,
+            class: a.class,
             future_valid: a.future.iter().map(Option::is_some).collect(),
             future: a.future.iter().map(|w| w.unwrap_or([0.0; 3])).collect(),
         })

@@ -52,6 +52,7 @@ mod tests {
         EvalDetection {
             bbox: car(0.0, y_m),
             score: 0.5,
+            class: None,
             future: future.to_vec(),
         }
     }

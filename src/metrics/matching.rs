@@ -147,6 +147,7 @@ pub(super) mod tests {
         EvalDetection {
             bbox,
             score,
+            class: None,
             future: vec![],
         }
     }
@@ -155,6 +156,7 @@ pub(super) mod tests {
         EvalActor {
             track_id: 0,
             bbox,
+            class: None,
             num_lidar_points,
             future: vec![],
         }

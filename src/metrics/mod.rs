@@ -24,12 +24,12 @@ pub use breakdown::{
 pub(crate) use collision::worst_future_iou;
 pub use error::MetricsError;
 pub use report::{
-    ApAtIou, AtRecall, CollisionRate, Displacement, ProtocolReport, RecallMetrics, RecallReport,
-    Report,
+    ApAtIou, AtRecall, ClassAp, CollisionRate, Displacement, ProtocolReport, RecallMetrics,
+    RecallReport, Report,
 };
 pub use sensor_figures::{RangeFigures, SensorFigures, SensorFiguresReport};
 
-use crate::boxes::BevBox;
+use crate::boxes::{BevBox, VehicleClass};
 use crate::model::labels::FUTURE_STEP_S;
 use serde::{Deserialize, Serialize};
 
@@ -44,6 +44,9 @@ pub struct EvalDetection {
     pub bbox: BevBox,
     /// Confidence; detections are ranked by it (higher first).
     pub score: f32,
+    /// The most probable class (per-class AP ranks it by `score`); `None` without a
+    /// classification head.
+    pub class: Option<VehicleClass>,
     /// Predicted (x_m, y_m, yaw_rad) at each future step (one step every
     /// [`EvalConfig::future_step_s`]); the box keeps its size along it.
     pub future: Vec<[f32; 3]>,
@@ -55,6 +58,8 @@ pub struct EvalActor {
     /// The label's track, the same in every frame of its scene (tracking metrics match by it).
     pub track_id: u32,
     pub bbox: BevBox,
+    /// `None` where the labels give no vehicle class.
+    pub class: Option<VehicleClass>,
     /// LiDAR points inside the box. With 0 the actor is unobservable and ignored (paper §IV:
     /// "We ignore object labels that are not observable by the LiDAR").
     pub num_lidar_points: u32,

@@ -3,8 +3,9 @@
 
 use super::average_precision::average_precision;
 use super::fixed_recall::{at_recall, Association};
-use super::matching::{rank_split, RankedFrame};
+use super::matching::{rank_split, Outcome, RankedFrame};
 use super::{DisplacementMetric, EvalConfig, EvalRegion, FrameEval};
+use crate::boxes::VehicleClass;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -22,6 +23,32 @@ pub struct Report {
     pub detections: usize,
     pub average_precision: Vec<ApAtIou>,
     pub protocols: Vec<ProtocolReport>,
+    /// AP of each vehicle class, when the detections carry classes; empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub per_class: Vec<ClassAp>,
+}
+
+/// Detection AP of one vehicle class: the detections whose most probable class it is, ranked
+/// by score, against the labels of that class (a van found as a car is a car false positive
+/// and a missed van).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassAp {
+    pub class: VehicleClass,
+    /// Observable labels of the class in the region.
+    pub labels: usize,
+    pub detections: usize,
+    pub average_precision: Vec<ApAtIou>,
+    /// Share of the class's labels some detection of any class finds at each IoU: what a
+    /// perfect classification head could reach, the detector's own limit.
+    pub found_as_vehicle: Vec<RecallAtIou>,
+}
+
+/// A recall at one association IoU.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RecallAtIou {
+    pub iou: f32,
+    /// In [0, 1]; `None` without observable labels.
+    pub recall: Option<f32>,
 }
 
 /// Detection AP at one association IoU.
@@ -146,10 +173,7 @@ impl RecallMetrics {
 }
 
 pub(super) fn evaluate(frames: &[FrameEval], config: &EvalConfig) -> Report {
-    let ranked_frames: Vec<_> = frames
-        .par_iter()
-        .map(|f| RankedFrame::new(f, &config.region))
-        .collect();
+    let ranked_frames = rank_frames(frames, &config.region);
     let labels: usize = ranked_frames.iter().map(RankedFrame::num_observable).sum();
     let in_region: usize = ranked_frames.iter().map(|f| f.ground_truth.len()).sum();
     let associate = |min_iou: f32| {
@@ -203,7 +227,91 @@ pub(super) fn evaluate(frames: &[FrameEval], config: &EvalConfig) -> Report {
         detections: ranked_frames.iter().map(|f| f.detections.len()).sum(),
         average_precision,
         protocols,
+        per_class: per_class_ap(frames, config),
     }
+}
+
+/// Each frame's detections ranked and its labels in `region`.
+fn rank_frames<'a>(frames: &'a [FrameEval], region: &EvalRegion) -> Vec<RankedFrame<'a>> {
+    frames
+        .par_iter()
+        .map(|f| RankedFrame::new(f, region))
+        .collect()
+}
+
+/// [`ClassAp`] of every class, when any detection has a class.
+fn per_class_ap(frames: &[FrameEval], config: &EvalConfig) -> Vec<ClassAp> {
+    if !frames
+        .iter()
+        .flat_map(|f| &f.detections)
+        .any(|d| d.class.is_some())
+    {
+        return Vec::new();
+    }
+    VehicleClass::ALL
+        .into_iter()
+        .map(|class| {
+            // The class's labels against its own detections, and against every detection.
+            let select = |own_only: bool| -> Vec<FrameEval> {
+                frames
+                    .iter()
+                    .map(|f| FrameEval {
+                        detections: f
+                            .detections
+                            .iter()
+                            .filter(|d| !own_only || d.class == Some(class))
+                            .cloned()
+                            .collect(),
+                        ground_truth: f
+                            .ground_truth
+                            .iter()
+                            .filter(|a| a.class == Some(class))
+                            .cloned()
+                            .collect(),
+                    })
+                    .collect()
+            };
+            let (own_frames, any_frames) = (select(true), select(false));
+            let (own, any) = (
+                rank_frames(&own_frames, &config.region),
+                rank_frames(&any_frames, &config.region),
+            );
+            let labels: usize = own.iter().map(RankedFrame::num_observable).sum();
+            let ranking = |frames: &[RankedFrame], iou: f32| {
+                let outcomes: Vec<_> = frames.par_iter().map(|f| f.match_at(iou)).collect();
+                rank_split(frames, &outcomes)
+            };
+            let average_precision = config
+                .ap_ious
+                .iter()
+                .map(|&iou| ApAtIou {
+                    iou,
+                    ap: average_precision(&ranking(&own, iou), labels),
+                })
+                .collect();
+            let found_as_vehicle = config
+                .ap_ious
+                .iter()
+                .map(|&iou| {
+                    let found = ranking(&any, iou)
+                        .iter()
+                        .filter(|r| matches!(r.outcome, Outcome::TruePositive { .. }))
+                        .count();
+                    RecallAtIou {
+                        iou,
+                        recall: (labels > 0).then(|| found as f32 / labels as f32),
+                    }
+                })
+                .collect();
+            ClassAp {
+                class,
+                labels,
+                detections: own.iter().map(|f| f.detections.len()).sum(),
+                average_precision,
+                found_as_vehicle,
+            }
+        })
+        .collect()
 }
 
 const CELL: usize = 10;
@@ -346,6 +454,48 @@ impl Report {
         if self.protocols.is_empty() {
             text += &format!("\n\n{}", table(&[self.ap_group()]));
         }
+        if !self.per_class.is_empty() {
+            text += &format!("\n\n### AP per class\n\n{}", self.per_class_table());
+        }
+        text
+    }
+
+    /// One row per class: labels, detections, AP and the labels found as any class, at each
+    /// IoU (markdown).
+    fn per_class_table(&self) -> String {
+        let ious: Vec<f32> = self.average_precision.iter().map(|a| a.iou).collect();
+        let headings: Vec<String> = ious
+            .iter()
+            .map(|iou| format!("AP (%) IoU{iou}"))
+            .chain(
+                ious.iter()
+                    .map(|iou| format!("found as any class (%) IoU{iou}")),
+            )
+            .collect();
+        let mut text = format!(
+            "| class | labels | detections | {} |\n",
+            headings.join(" | ")
+        );
+        text += &format!(
+            "| --- | ---: | ---: |{}\n",
+            " ---: |".repeat(headings.len())
+        );
+        for c in &self.per_class {
+            let cells: Vec<String> = c
+                .average_precision
+                .iter()
+                .map(|a| a.ap)
+                .chain(c.found_as_vehicle.iter().map(|r| r.recall))
+                .map(|v| v.map_or("-".into(), |v| percent(v, 2)))
+                .collect();
+            text += &format!(
+                "| {} | {} | {} | {} |\n",
+                c.class.name(),
+                c.labels,
+                c.detections,
+                cells.join(" | ")
+            );
+        }
         text
     }
 
@@ -400,6 +550,9 @@ impl fmt::Display for Report {
         }
         if self.protocols.is_empty() {
             write_table(f, &[self.ap_group()])?;
+        }
+        if !self.per_class.is_empty() {
+            write!(f, "\nAP per class\n{}", self.per_class_table())?;
         }
         Ok(())
     }

@@ -423,6 +423,7 @@ mod tests {
         EvalActor {
             track_id,
             bbox: BevBox::new(x_m, 0.0, 4.0, 2.0, 0.0),
+            class: None,
             num_lidar_points: 30,
             future: vec![],
         }

@@ -34,7 +34,7 @@ pub struct Detection {
 
 /// Raw log sizes are clamped to this range before `exp` (0.02 m … 55 m), so an untrained or
 /// diverged head cannot produce infinite boxes.
-const LOG_SIZE_RANGE: (f32, f32) = (-4.0, 4.0);
+pub(crate) const LOG_SIZE_RANGE: (f32, f32) = (-4.0, 4.0);
 
 /// `angle` wrapped to (−π, π].
 pub fn wrap_angle_rad(angle: f32) -> f32 {

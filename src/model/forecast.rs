@@ -3,7 +3,7 @@
 //! frame's `base_link`; messages are built from these at the edge (`crate::pipeline`) and the
 //! metrics read them directly.
 
-use crate::boxes::{BevBox, VehicleClass};
+use crate::boxes::{BevBox, ClassProbabilities, VehicleClass};
 
 /// One future state of an actor.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,8 +23,11 @@ pub struct ActorForecast {
     pub bbox: BevBox,
     /// Detection score in (0, 1).
     pub score: f32,
-    /// `None` while the detector has no classification head.
+    /// The most probable class when it is at least the head's `min_confidence` likely;
+    /// `None` (unknown) below it, or without a classification head.
     pub class: Option<VehicleClass>,
+    /// Every class's probability; `None` without a classification head.
+    pub class_probabilities: Option<ClassProbabilities>,
     /// The future states, in time order.
     pub waypoints: Vec<ForecastWaypoint>,
 }

@@ -8,6 +8,7 @@
 //! ([`feature_cell_centre`]).
 
 pub mod bev_backbone;
+pub mod classification_head;
 pub mod config;
 pub mod continuous_fusion;
 pub mod description;

@@ -20,6 +20,7 @@ use burn::store::ModuleSnapshot;
 use burn::tensor::{Device, Tensor, TensorData};
 use thiserror::Error;
 
+use super::classification_head::{ClassificationHead, ClassificationHeadConfig};
 use super::detection::DecodeError;
 use super::detection_loss::DetectionLoss;
 use super::detection_targets::TargetError;
@@ -33,6 +34,7 @@ use super::{
     DetectorConfigError, DetectorOutput, InputFormat,
 };
 use crate::bev::{BevTensor, VoxelizerConfig};
+use crate::boxes::{BevBox, ClassProbabilities};
 use crate::model::labels::FUTURE_STEP_S;
 /// The whole model: input representation, detector, predictor and the loss weighting.
 #[derive(Config, Debug)]
@@ -53,6 +55,9 @@ pub struct ModelConfig {
     /// A label counts as found by a detection above this IoU ([`ActorSource::Detections`]).
     #[config(default = 0.3)]
     pub missed_label_iou: f32,
+    /// The vehicle classification head; `None`: every detection is an unclassified vehicle.
+    #[config(default = "None")]
+    pub classification: Option<ClassificationHeadConfig>,
 }
 
 impl ModelConfig {
@@ -121,6 +126,15 @@ impl ModelConfig {
                 "prediction loss weights (heading, flip, collision) {weights:?} must be finite and ≥ 0"
             ));
         }
+        if let Some(head) = &self.classification {
+            head.validate().map_err(NetError::InvalidConfig)?;
+            if head.input_channels != self.detector.bev.output_channels {
+                return bad(format!(
+                    "classification head reads {} feature channels, the detector gives {}",
+                    head.input_channels, self.detector.bev.output_channels
+                ));
+            }
+        }
         if self.max_actors_per_sample == 0 || self.max_actors_per_sample > 512 {
             return bad(format!(
                 "max_actors_per_sample = {} outside 1..=512",
@@ -136,6 +150,7 @@ impl ModelConfig {
         Ok(InteractionTransformerNet {
             detector: self.detector.init(device)?,
             predictor: self.predictor.init(device)?,
+            classifier: self.classification.as_ref().map(|c| c.init(device)),
             config: self.clone(),
         })
     }
@@ -212,6 +227,7 @@ pub struct FrameDetections {
 pub struct InteractionTransformerNet {
     detector: Detector,
     predictor: TrajectoryPredictor,
+    classifier: Option<ClassificationHead>,
     #[module(skip)]
     config: ModelConfig,
 }
@@ -353,6 +369,7 @@ impl InteractionTransformerNet {
         Ok(Self {
             detector: self.detector,
             predictor: config.predictor.init(device)?,
+            classifier: self.classifier,
             config,
         })
     }
@@ -459,13 +476,60 @@ impl InteractionTransformerNet {
         let actors = ActorBatch::from_detections(detections, 1, self.limits(), &device)?;
         let output = self
             .predictor
-            .forward(features, &self.feature_grid(), &actors)?;
+            .forward(features.clone(), &self.feature_grid(), &actors)?;
         let trajectories = output.trajectories(&actors)?;
+        let classes = self.classify(features, detections);
         Ok(detections
             .iter()
             .zip(trajectories)
-            .map(|(d, trajectory)| forecast(d, &trajectory))
+            .enumerate()
+            .map(|(i, (d, trajectory))| {
+                let mut actor = forecast(d, &trajectory);
+                if let Some((probabilities, min_confidence)) = &classes {
+                    actor.class_probabilities = Some(probabilities[i]);
+                    actor.class = probabilities[i].confident(*min_confidence);
+                }
+                actor
+            })
             .collect())
+    }
+
+    /// The class probabilities of `detections` (of a batch of one) and the head's confidence
+    /// threshold; `None` without a classification head.
+    fn classify(
+        &self,
+        features: Tensor<4>,
+        detections: &[Detection],
+    ) -> Option<(Vec<ClassProbabilities>, f32)> {
+        let head = self.classifier.as_ref()?;
+        let config = self.config.classification.as_ref()?;
+        let boxes: Vec<BevBox> = detections.iter().map(|d| d.bbox).collect();
+        let probabilities = head.classify(
+            features,
+            &self.config.bev.grid,
+            self.detector.output_stride(),
+            &boxes,
+        );
+        Some((probabilities, config.min_confidence))
+    }
+
+    /// This net with `head` (trained for `config`) as its classification head; the detector
+    /// and prediction stage are unchanged.
+    pub fn with_classifier(
+        self,
+        head: ClassificationHead,
+        config: ClassificationHeadConfig,
+    ) -> Result<Self, NetError> {
+        let config = ModelConfig {
+            classification: Some(config),
+            ..self.config
+        };
+        config.validate()?;
+        Ok(Self {
+            classifier: Some(head),
+            config,
+            ..self
+        })
     }
 
     /// Detections and trajectories of one BEV frame on `device`, for the node.
@@ -591,6 +655,7 @@ fn forecast(detection: &Detection, trajectory: &[[f32; 3]]) -> ActorForecast {
         bbox: detection.bbox,
         score: detection.score,
         class: None,
+        class_probabilities: None,
         waypoints,
     }
 }

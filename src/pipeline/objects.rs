@@ -7,8 +7,10 @@
 //!   `69747800-0000-8000-8000-` then the id as 12 hex digits (big-endian in the last 4 bytes):
 //!   `…-000000000007` is track 7, the same in every frame while the actor is tracked.
 //! - `existence_probability`: the detection score.
-//! - `classification`: one entry with probability 1.0: `TRUCK` and `BUS` actors keep their
-//!   class, everything else is `CAR` (the detector is trained on vehicles and reports no class).
+//! - `classification`: with a classification head, `CAR` (car and van), `TRUCK` and `BUS`, each
+//!   with its probability, the most probable first; without one, a single entry of probability
+//!   1.0: `TRUCK` and `BUS` actors keep their class, every other is `CAR` (the detector finds
+//!   vehicles only).
 //! - `shape`: `BOUNDING_BOX` with dimensions (length, width, height) [m].
 //! - `initial_pose_with_covariance`: the actor's pose; `initial_twist_with_covariance`: the
 //!   velocity to the first waypoint in the object's own frame (x forward) [m/s], and yaw rate
@@ -20,11 +22,14 @@
 //!
 //! `~/output/tracked_objects` (`autoware_perception_msgs/TrackedObjects`, same header): the
 //! confirmed tracks ([`crate::tracking`]), coasting ones included, for stacks that run their own
-//! prediction: the same `object_id`, classification and shape, the track's pose, its smoothed
+//! prediction: the same `object_id` and shape, the classification of the track's mean class
+//! probabilities, the track's pose, its smoothed
 //! velocity and yaw rate (object frame), `orientation_availability = AVAILABLE` (the detector
 //! tells front from back), `is_stationary` below 0.5 m/s; covariances all zeros, as above.
 
 use nalgebra::{Rotation2, Vector2};
+
+use crate::boxes::{ClassProbabilities, VehicleClass};
 
 use super::outputs::{box_pose, NOMINAL_HEIGHT_M};
 use crate::ros::msgs::autoware_perception_msgs::{
@@ -75,7 +80,7 @@ fn tracked_object(track: &TrackedActor) -> TrackedObject {
     TrackedObject {
         object_id: object_uuid(track.track_id),
         existence_probability: track.score,
-        classification: vec![classification(ActorClass::of(track.class))],
+        classification: classification(ActorClass::of(track.class), track.class_probabilities),
         kinematics: TrackedObjectKinematics {
             pose_with_covariance: PoseWithCovariance {
                 pose: box_pose(&b),
@@ -108,17 +113,39 @@ fn tracked_object(track: &TrackedActor) -> TrackedObject {
     }
 }
 
-/// Autoware's class for ours: `TRUCK` and `BUS` keep theirs, every other vehicle is `CAR`.
-fn classification(class: ActorClass) -> ObjectClassification {
-    let label = match class.value {
-        ActorClass::TRUCK => ObjectClassification::TRUCK,
-        ActorClass::BUS => ObjectClassification::BUS,
-        _ => ObjectClassification::CAR,
+/// Autoware's classes for ours (see the module docs): from the head's `probabilities` when
+/// there are some, else `class` alone.
+fn classification(
+    class: ActorClass,
+    probabilities: Option<ClassProbabilities>,
+) -> Vec<ObjectClassification> {
+    let Some(p) = probabilities else {
+        let label = match class.value {
+            ActorClass::TRUCK => ObjectClassification::TRUCK,
+            ActorClass::BUS => ObjectClassification::BUS,
+            _ => ObjectClassification::CAR,
+        };
+        return vec![ObjectClassification {
+            label,
+            probability: 1.0,
+        }];
     };
-    ObjectClassification {
-        label,
-        probability: 1.0,
-    }
+    let mut entries = vec![
+        ObjectClassification {
+            label: ObjectClassification::CAR,
+            probability: p.of(VehicleClass::Car) + p.of(VehicleClass::Van),
+        },
+        ObjectClassification {
+            label: ObjectClassification::TRUCK,
+            probability: p.of(VehicleClass::Truck),
+        },
+        ObjectClassification {
+            label: ObjectClassification::BUS,
+            probability: p.of(VehicleClass::Bus),
+        },
+    ];
+    entries.sort_by(|a, b| b.probability.total_cmp(&a.probability));
+    entries
 }
 
 fn bounding_box(length_m: f64, width_m: f64, height_m: f64) -> Shape {
@@ -133,19 +160,35 @@ fn bounding_box(length_m: f64, width_m: f64, height_m: f64) -> Shape {
     }
 }
 
-/// The Autoware objects of one frame of actors.
-pub fn predicted_objects(actors: &PredictedActors) -> PredictedObjects {
+/// The Autoware objects of one frame of actors, with each actor's class probabilities (in
+/// order; missing ones are `None`).
+pub fn predicted_objects(
+    actors: &PredictedActors,
+    class_probabilities: &[Option<ClassProbabilities>],
+) -> PredictedObjects {
+    let probabilities = class_probabilities
+        .iter()
+        .copied()
+        .chain(std::iter::repeat(None));
     PredictedObjects {
         header: actors.header.clone(),
-        objects: actors.actors.iter().map(predicted_object).collect(),
+        objects: actors
+            .actors
+            .iter()
+            .zip(probabilities)
+            .map(|(actor, p)| predicted_object(actor, p))
+            .collect(),
     }
 }
 
-fn predicted_object(actor: &PredictedActor) -> PredictedObject {
+fn predicted_object(
+    actor: &PredictedActor,
+    class_probabilities: Option<ClassProbabilities>,
+) -> PredictedObject {
     PredictedObject {
         object_id: object_uuid(actor.track_id),
         existence_probability: actor.score,
-        classification: vec![classification(actor.classification)],
+        classification: classification(actor.classification, class_probabilities),
         kinematics: PredictedObjectKinematics {
             initial_pose_with_covariance: PoseWithCovariance {
                 pose: actor.pose,
@@ -290,13 +333,52 @@ mod tests {
     }
 
     #[test]
+    fn class_probabilities_become_car_truck_and_bus_most_probable_first() {
+        let actors = frame(vec![
+            actor(1, ActorClass::VAN, 6),
+            actor(2, ActorClass::UNKNOWN, 6),
+            actor(3, ActorClass::BUS, 6),
+        ]);
+        let probabilities = [
+            Some(ClassProbabilities([0.25, 0.5, 0.125, 0.125])),
+            Some(ClassProbabilities([0.125, 0.125, 0.5, 0.25])),
+        ];
+        let objects = predicted_objects(&actors, &probabilities);
+        let entries = |i: usize| -> Vec<(u8, f32)> {
+            objects.objects[i]
+                .classification
+                .iter()
+                .map(|c| (c.label, c.probability))
+                .collect()
+        };
+        assert_eq!(
+            entries(0),
+            vec![
+                (ObjectClassification::CAR, 0.75),
+                (ObjectClassification::TRUCK, 0.125),
+                (ObjectClassification::BUS, 0.125)
+            ]
+        );
+        assert_eq!(
+            entries(1),
+            vec![
+                (ObjectClassification::TRUCK, 0.5),
+                (ObjectClassification::CAR, 0.25),
+                (ObjectClassification::BUS, 0.25)
+            ]
+        );
+        // No probabilities (a model without the head): the message's class alone.
+        assert_eq!(entries(2), vec![(ObjectClassification::BUS, 1.0)]);
+    }
+
+    #[test]
     fn header_order_score_class_and_box_carry_over() {
         let actors = frame(vec![
             actor(3, ActorClass::UNKNOWN, 6),
             actor(4, ActorClass::TRUCK, 6),
             actor(5, ActorClass::VAN, 6),
         ]);
-        let objects = predicted_objects(&actors);
+        let objects = predicted_objects(&actors, &[]);
         assert_eq!(objects.header, actors.header);
         let ids: Vec<_> = objects.objects.iter().map(|o| o.object_id).collect();
         assert_eq!(ids, vec![object_uuid(3), object_uuid(4), object_uuid(5)]);
@@ -346,7 +428,7 @@ mod tests {
     #[test]
     fn twist_is_the_velocity_to_the_first_waypoint_in_the_object_frame() {
         // Facing +y and moving 1 m along +y in 0.5 s: 2 m/s straight ahead, 0.1 rad / 0.5 s.
-        let objects = predicted_objects(&frame(vec![actor(0, ActorClass::CAR, 6)]));
+        let objects = predicted_objects(&frame(vec![actor(0, ActorClass::CAR, 6)]), &[]);
         let twist = objects.objects[0]
             .kinematics
             .initial_twist_with_covariance
@@ -377,7 +459,7 @@ mod tests {
     #[test]
     fn path_starts_at_the_current_pose_then_the_waypoints_every_half_second() {
         let source = actor(0, ActorClass::CAR, 6);
-        let objects = predicted_objects(&frame(vec![source.clone()]));
+        let objects = predicted_objects(&frame(vec![source.clone()]), &[]);
         let paths = &objects.objects[0].kinematics.predicted_paths;
         assert_eq!(paths.len(), 1);
         let path = &paths[0];
@@ -399,12 +481,12 @@ mod tests {
 
     #[test]
     fn no_waypoints_no_path_and_long_trajectories_are_cut_to_the_bound() {
-        let none = predicted_objects(&frame(vec![actor(0, ActorClass::CAR, 0)]));
+        let none = predicted_objects(&frame(vec![actor(0, ActorClass::CAR, 0)]), &[]);
         assert!(none.objects[0].kinematics.predicted_paths.is_empty());
-        let long = predicted_objects(&frame(vec![actor(0, ActorClass::CAR, 150)]));
+        let long = predicted_objects(&frame(vec![actor(0, ActorClass::CAR, 150)]), &[]);
         let path = &long.objects[0].kinematics.predicted_paths[0].path;
         assert_eq!(path.len(), MAX_PATH_POSES);
         assert_eq!(path[MAX_PATH_POSES - 1].position.y, 5.0 + 99.0);
-        assert!(predicted_objects(&frame(vec![])).objects.is_empty());
+        assert!(predicted_objects(&frame(vec![]), &[]).objects.is_empty());
     }
 }

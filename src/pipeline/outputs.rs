@@ -62,7 +62,13 @@ pub fn model_outputs(
             .collect(),
     };
     ModelOutputs {
-        objects: predicted_objects(&actors),
+        objects: predicted_objects(
+            &actors,
+            &forecasts
+                .iter()
+                .map(|f| f.class_probabilities)
+                .collect::<Vec<_>>(),
+        ),
         tracked_objects: tracked_objects(header, &tracks.tracks),
         markers: actor_markers(&actors),
         actors,

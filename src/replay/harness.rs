@@ -112,6 +112,8 @@ pub struct HarnessSummary {
     /// BEV frames built (each answered by one set of outputs unless the model failed).
     pub frames: u64,
     pub actors_published: u64,
+    /// Of them, by `ActorClass` value: unknown, car, van, truck, bus.
+    pub actors_by_class: [u64; 5],
     pub prediction_errors: u64,
     /// Per frame, from handing the sweep to the front end to the output messages [ms].
     pub latency: Option<Percentiles>,
@@ -488,6 +490,12 @@ impl ReplaySink for Harness<'_> {
         self.latencies_s.push(elapsed.as_secs_f64());
         let messages = &prediction.messages;
         self.summary.actors_published += messages.actors.actors.len() as u64;
+        for actor in &messages.actors.actors {
+            let class = usize::from(actor.classification.value);
+            if let Some(count) = self.summary.actors_by_class.get_mut(class) {
+                *count += 1;
+            }
+        }
         let log_time_ns = message.log_time_ns;
         self.record(ACTORS_TOPIC, log_time_ns, &messages.actors);
         self.record(OBJECTS_TOPIC, log_time_ns, &messages.objects);
@@ -594,6 +602,11 @@ impl fmt::Display for HarnessSummary {
             self.frames,
             self.actors_published,
             self.prediction_errors
+        )?;
+        let [unknown, car, van, truck, bus] = self.actors_by_class;
+        writeln!(
+            f,
+            "actors by class: {car} car, {van} van, {truck} truck, {bus} bus, {unknown} unknown"
         )?;
         if let Some(p) = self.latency {
             writeln!(

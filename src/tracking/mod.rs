@@ -9,7 +9,9 @@
 //! after `birth_hits` matches; it coasts through misses along its prediction, and dies after
 //! `max_misses` frames or `max_coast_s` unmatched. Tentative tracks coast too, so an actor the
 //! detector finds only every other frame keeps its id; only confirmed ones are published as
-//! tracks. Velocity and yaw rate are smoothed finite differences of the matched boxes.
+//! tracks. Velocity and yaw rate are smoothed finite differences of the matched boxes; class
+//! probabilities are the mean over the track's matches, so one frame's doubt between a van and
+//! a car does not flip the track's class.
 //!
 //! The paper has no tracker (its detections are per frame); this is ours, ROS-free: the
 //! pipeline runs it on every predicted frame and the evaluation scores it (CLEAR-MOT,
@@ -21,7 +23,7 @@ use pathfinding::matrix::Matrix;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::boxes::{BevBox, VehicleClass};
+use crate::boxes::{BevBox, ClassProbabilities, VehicleClass};
 use crate::model::ActorForecast;
 
 /// `tracker:` parameters.
@@ -110,7 +112,11 @@ pub struct TrackedActor {
     pub bbox: BevBox,
     /// The last matched detection's score.
     pub score: f32,
+    /// The last matched detection's class (the last known one if it had none).
     pub class: Option<VehicleClass>,
+    /// The mean class probabilities of its matched detections; `None` without a
+    /// classification head.
+    pub class_probabilities: Option<ClassProbabilities>,
     /// Velocity in the box's own frame (x along its heading) [m/s].
     pub velocity_mps: [f64; 2],
     /// Rotation rate about +z [rad/s].
@@ -145,6 +151,8 @@ struct Track {
     width_m: f32,
     score: f32,
     class: Option<VehicleClass>,
+    /// Sum of the matched detections' class probabilities, and how many were summed.
+    class_sum: Option<([f32; 4], u32)>,
     stamp_ns: i64,
     /// The forecast at `stamp_ns`, in the fixed frame: (seconds after `stamp_ns`, x, y, yaw).
     forecast: Vec<(f64, f64, f64, f64)>,
@@ -206,6 +214,9 @@ impl Track {
             ),
             score: self.score,
             class: self.class,
+            class_probabilities: self
+                .class_sum
+                .map(|(sum, n)| ClassProbabilities(sum.map(|p| p / n as f32))),
             velocity_mps: [own.x, own.y],
             yaw_rate_radps: self.yaw_rate_radps,
             hits: self.hits,
@@ -395,6 +406,7 @@ impl Tracker {
         track.width_m = forecast.bbox.width_m;
         track.score = forecast.score;
         track.class = forecast.class.or(track.class);
+        track.class_sum = add_probabilities(track.class_sum, forecast.class_probabilities);
         track.forecast = observation.forecast.clone();
         track.stamp_ns = stamp_ns;
         track.matched_ns = stamp_ns;
@@ -440,6 +452,7 @@ impl Tracker {
                 width_m: forecast.bbox.width_m,
                 score: forecast.score,
                 class: forecast.class,
+                class_sum: add_probabilities(None, forecast.class_probabilities),
                 stamp_ns,
                 forecast: observation.forecast.clone(),
                 velocity,
@@ -451,6 +464,21 @@ impl Tracker {
             detection_tracks[d] = Some(id);
         }
     }
+}
+
+/// `sum` with one more detection's `probabilities` added (none: unchanged).
+fn add_probabilities(
+    sum: Option<([f32; 4], u32)>,
+    probabilities: Option<ClassProbabilities>,
+) -> Option<([f32; 4], u32)> {
+    let Some(ClassProbabilities(p)) = probabilities else {
+        return sum;
+    };
+    let (total, n) = sum.unwrap_or(([0.0; 4], 0));
+    Some((
+        std::array::from_fn(|c| total[c] + p[c]),
+        n.saturating_add(1),
+    ))
 }
 
 /// `forecast` seen from `dt_s` later: the waypoints still ahead, their times reduced.

@@ -23,6 +23,7 @@ fn car(fixed_from_base: &Isometry3<f64>, x_m: f64, y_m: f64, speed_mps: f64) -> 
         bbox: BevBox::new(now.x as f32, now.y as f32, 4.5, 1.9, yaw_rad),
         score: 0.9,
         class: None,
+        class_probabilities: None,
         waypoints: (1..=6)
             .map(|k| {
                 let t = 0.5 * k as f64;
@@ -203,4 +204,28 @@ fn a_detection_at_nan_joins_no_track_and_starts_none() {
     assert_eq!(update.tracks.len(), 1, "the track coasts");
     assert_eq!(Some(update.tracks[0].track_id), id);
     assert_eq!(update.tracks[0].misses, 1);
+}
+
+#[test]
+fn a_track_reports_the_mean_class_probabilities_of_its_matches() {
+    let mut tracker = tracker();
+    let pose = ego(0.0, 0.0, 0.0);
+    let frames = [
+        [0.5, 0.5, 0.0, 0.0],
+        [0.75, 0.25, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0],
+    ];
+    let mut last = TrackUpdate::default();
+    for (k, p) in frames.iter().enumerate() {
+        let mut detection = car(&pose, 20.0, 3.0, 0.0);
+        // The third frame's detection has no probabilities (a head-less model): the mean stays.
+        detection.class_probabilities = (k < 2).then_some(ClassProbabilities(*p));
+        last = tracker.update(k as i64 * STEP_NS, &pose, &[detection]);
+    }
+    let track = &last.tracks[0];
+    assert_eq!(track.hits, 3);
+    assert_eq!(
+        track.class_probabilities,
+        Some(ClassProbabilities([0.625, 0.375, 0.0, 0.0]))
+    );
 }

@@ -9,6 +9,7 @@
 //! the first `val_scenes` of [`Split::Val`], built in memory through the node's front end
 //! ([`crate::dataset`]). Works on any backend: the caller picks the device.
 
+pub mod classifier;
 mod frozen;
 pub mod params;
 mod validation;

@@ -48,6 +48,7 @@ fn car(x_m: f32, y_m: f32) -> BevBox {
 
 fn detection(bbox: BevBox, score: f32, future: &[[f32; 2]]) -> EvalDetection {
     EvalDetection {
+        class: None,
         bbox,
         score,
         future: future.iter().map(|&[x, y]| [x, y, 0.0]).collect(),
@@ -56,6 +57,7 @@ fn detection(bbox: BevBox, score: f32, future: &[[f32; 2]]) -> EvalDetection {
 
 fn truth(bbox: BevBox, num_lidar_points: u32) -> EvalActor {
     EvalActor {
+        class: None,
         track_id: 0,
         bbox,
         num_lidar_points,

@@ -1,7 +1,7 @@
 //! The bag-replay harness on the bundled simulator bags with the committed weights: an answer
 //! for every sweep, boxes where the ground truth is (metrics above a floor), a recorded bag
-//! that reads back with one message per frame on each output topic, vehicles that keep their
-//! track id, the scene's Lanelet2 map scoring as its GridMap, and two runs that record the same
+//! that reads back with one message per frame on each output topic, vehicle classes and their
+//! AP, vehicles that keep their track id, the scene's Lanelet2 map scoring as its GridMap, and two runs that record the same
 //! bytes.
 
 use crate::support;
@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use interaction_transformer::bag::BagReader;
+use interaction_transformer::boxes::VehicleClass;
 use interaction_transformer::frontend::MapSource;
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::map::{Lanelet2Options, MapRaster};
@@ -20,7 +21,9 @@ use interaction_transformer::replay::harness::{self, HarnessOptions, HarnessSumm
 use interaction_transformer::ros::msgs::autoware_perception_msgs::{
     PredictedObjects, TrackedObjects,
 };
-use interaction_transformer::ros::msgs::interaction_transformer_msgs::PredictedActors;
+use interaction_transformer::ros::msgs::interaction_transformer_msgs::{
+    ActorClass, PredictedActors,
+};
 use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 use interaction_transformer::ros::msgs::RosMessage;
 use interaction_transformer::sim::{lanelet2_xml, World};
@@ -89,8 +92,8 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 /// on the Flex CPU backend, with the tracker's ids and `~/output/tracked_objects`, and the
 /// network as inference runs it (batch norms folded, the stem's merge as a strided conv): the
 /// folding changes float rounding, so it changed the bytes (not the evaluation, which
-/// `committed_results` checks).
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x70e3_eeb3_ca14_871d;
+/// `committed_results` checks), and with the classification head's classes and probabilities.
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x67bb_25fa_ac77_3efe;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
@@ -165,6 +168,7 @@ fn every_sweep_is_answered_and_the_vehicles_are_found() {
         .iter()
         .map(|m| interaction_transformer::ros::cdr::decode(&m.1).unwrap())
         .collect();
+    let mut classes = std::collections::BTreeMap::new();
     for ((_, bytes), sweep) in actors.iter().zip(&lidar) {
         let msg: PredictedActors = interaction_transformer::ros::cdr::decode(bytes).unwrap();
         assert_eq!(msg.header.stamp, sweep.header.stamp);
@@ -172,8 +176,22 @@ fn every_sweep_is_answered_and_the_vehicles_are_found() {
         for actor in &msg.actors {
             assert_eq!(actor.trajectory.len(), 6);
             assert!((0.0..=1.0).contains(&actor.score));
+            assert!(actor.classification.value <= ActorClass::BUS);
+            *classes.entry(actor.classification.value).or_insert(0) += 1;
         }
     }
+    // The classification head names vehicle classes, not only UNKNOWN; per-class AP is scored.
+    assert!(
+        classes.keys().any(|&c| c != ActorClass::UNKNOWN),
+        "every actor UNKNOWN: {classes:?}"
+    );
+    let per_class: Vec<_> = report.per_class.iter().map(|c| c.class).collect();
+    assert_eq!(per_class, VehicleClass::ALL);
+    let car = &report.per_class[0];
+    assert!(
+        car.labels > 0 && car.average_precision[0].ap.unwrap() > 0.0,
+        "{car:?}"
+    );
     let objects = &topics["/interaction_transformer/output/objects"];
     assert_eq!(objects.len(), actors.len());
     let first: PredictedObjects = interaction_transformer::ros::cdr::decode(&objects[0].1).unwrap();

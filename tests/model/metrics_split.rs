@@ -32,6 +32,7 @@ fn frame(rng: &mut StdRng, index: usize) -> FrameEval {
         let speed = rng.random_range(0.0..1.5f32);
         let at = |k: usize| [x_m + speed * 0.5 * (k + 1) as f32, y_m, 0.0];
         frame.ground_truth.push(EvalActor {
+            class: None,
             track_id: i as u32,
             bbox,
             num_lidar_points: 10,
@@ -39,6 +40,7 @@ fn frame(rng: &mut StdRng, index: usize) -> FrameEval {
         });
         if i < 20 || rng.random_bool(0.75) {
             frame.detections.push(EvalDetection {
+                class: None,
                 bbox,
                 score: rng.random_range(0.3..1.0),
                 future: (0..STEPS)
@@ -49,6 +51,7 @@ fn frame(rng: &mut StdRng, index: usize) -> FrameEval {
     }
     if index.is_multiple_of(2) {
         frame.detections.push(EvalDetection {
+            class: None,
             bbox: BevBox {
                 x_m: 5.0,
                 y_m: 5.0,

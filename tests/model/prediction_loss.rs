@@ -61,6 +61,7 @@ fn offset(detection: BevBox) -> BevBox {
 
 fn label(bbox: BevBox, future: Vec<[f32; 3]>, future_valid: Vec<bool>) -> ActorLabel {
     ActorLabel {
+        class: None,
         bbox,
         future,
         future_valid,

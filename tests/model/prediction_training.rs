@@ -48,6 +48,7 @@ fn label_for(
         ..b
     };
     ActorLabel {
+        class: None,
         bbox,
         future,
         future_valid: vec![true; steps],

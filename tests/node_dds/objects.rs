@@ -112,7 +112,7 @@ netns_test!(objects_are_the_actors_for_autoware_frame_by_frame, domain 45, {
             .find(|o| o.header == frame.header)
             .unwrap_or_else(|| panic!("no objects for the actors at {:?}", frame.header));
         assert_eq!(objects.header.frame_id, "base_link");
-        assert_eq!(*objects, predicted_objects(frame));
+        assert_eq!(*objects, predicted_objects(frame, &[]));
         assert!(!frame.actors.is_empty(), "the score threshold 0 keeps boxes");
         assert_eq!(objects.objects.len(), frame.actors.len());
         for (object, actor) in objects.objects.iter().zip(&frame.actors) {

@@ -181,10 +181,13 @@ fn covariance() -> [f64; 36] {
 /// An Autoware frame: two objects converted from actors, one with a polygon footprint, a
 /// second path and non-zero covariances, so every field of every type carries a value.
 fn predicted_objects_frame() -> PredictedObjects {
-    let mut objects = predicted_objects(&PredictedActors {
-        header: header(10, "base_link"),
-        actors: vec![predicted_actor(2), predicted_actor(5)],
-    });
+    let mut objects = predicted_objects(
+        &PredictedActors {
+            header: header(10, "base_link"),
+            actors: vec![predicted_actor(2), predicted_actor(5)],
+        },
+        &[],
+    );
     let object = &mut objects.objects[1];
     object.classification.push(ObjectClassification {
         label: ObjectClassification::PEDESTRIAN,
@@ -521,6 +524,7 @@ fn tracked_objects_frame() -> TrackedObjects {
         bbox: BevBox::new(x_m, -2.5, 4.5, 1.9, 0.3),
         score: 0.75,
         class,
+        class_probabilities: None,
         velocity_mps: [speed_mps, 0.125],
         yaw_rate_radps: -0.05,
         hits: 4,

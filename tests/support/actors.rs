@@ -7,6 +7,7 @@ use interaction_transformer::model::{ActorLabel, Detection};
 pub fn label(bbox: BevBox) -> ActorLabel {
     ActorLabel {
         bbox,
+        class: None,
         future: vec![[bbox.x_m, bbox.y_m, bbox.yaw_rad]; 6],
         future_valid: vec![true; 6],
     }

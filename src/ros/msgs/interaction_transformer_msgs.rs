@@ -32,6 +32,13 @@ impl ActorClass {
         self.value <= Self::BUS
     }
 
+    /// The vehicle class of this message; `None` for `UNKNOWN` and non-vehicles.
+    pub fn vehicle_class(&self) -> Option<VehicleClass> {
+        VehicleClass::ALL
+            .into_iter()
+            .find(|&c| Self::of(Some(c)).value == self.value)
+    }
+
     /// The message of a class; `None` (not classified) is `UNKNOWN`.
     pub fn of(class: Option<VehicleClass>) -> Self {
         let value = match class {
