@@ -486,8 +486,10 @@ impl InteractionTransformerNet {
             .map(|(i, (d, trajectory))| {
                 let mut actor = forecast(d, &trajectory);
                 if let Some((probabilities, min_confidence)) = &classes {
-                    actor.class_probabilities = Some(probabilities[i]);
-                    actor.class = probabilities[i].confident(*min_confidence);
+                    actor.class_probabilities = probabilities.get(i).copied();
+                    actor.class = actor
+                        .class_probabilities
+                        .and_then(|p| p.confident(*min_confidence));
                 }
                 actor
             })
