@@ -70,13 +70,6 @@ impl ClassificationHeadConfig {
             .init(device),
         }
     }
-
-    /// FLOPs for `detections` boxes.
-    pub fn flops(&self, detections: usize) -> u64 {
-        let per_row = (self.input_channels + SIZE_INPUTS) * self.hidden_channels
-            + self.hidden_channels * CLASSES;
-        2 * (per_row * detections) as u64
-    }
 }
 
 impl ClassificationHead {

@@ -47,6 +47,34 @@ pub enum TargetError {
     },
 }
 
+/// The feature cells (row, col) of an `[rows, cols]` feature map at `stride` over `grid` whose
+/// centres lie closer than `radius_m` to `centre_m`, with that distance [m]: the cells a label
+/// centred there makes positive.
+pub(crate) fn cells_within(
+    grid: &BevGeometry,
+    stride: usize,
+    [rows, cols]: [usize; 2],
+    centre_m: (f32, f32),
+    radius_m: f32,
+) -> impl Iterator<Item = (usize, usize, f32)> + '_ {
+    let cell_m = stride as f32 * grid.resolution_m;
+    // Cells whose centres can be within the radius.
+    let span = move |centre_m: f32, min_m: f32, n: usize| {
+        let first = ((centre_m - radius_m - min_m) / cell_m - 0.5).ceil();
+        let last = ((centre_m + radius_m - min_m) / cell_m - 0.5).floor();
+        let clamp = |v: f32| v.clamp(0.0, n as f32) as usize;
+        clamp(first)..clamp(last + 1.0)
+    };
+    let (x_m, y_m) = centre_m;
+    span(x_m, grid.x_min_m, rows)
+        .flat_map(move |r| span(y_m, grid.y_min_m, cols).map(move |c| (r, c)))
+        .filter_map(move |(r, c)| {
+            let (x, y) = feature_cell_centre(grid, stride, r, c);
+            let d = (x - x_m).hypot(y - y_m);
+            (d < radius_m).then_some((r, c, d))
+        })
+}
+
 /// Dense targets of a batch on the feature map, host side.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DetectionTargets {
@@ -93,7 +121,6 @@ impl DetectionTargets {
         }
         let (rows, cols) = (grid_rows / stride, grid_cols / stride);
         let plane = rows * cols;
-        let cell_m = stride as f32 * grid.resolution_m;
         let mut targets = Self {
             batch: labels.len(),
             rows,
@@ -123,21 +150,11 @@ impl DetectionTargets {
                         bbox: format!("{b:?}"),
                     });
                 }
-                // Cells whose centres can be within the radius.
-                let span = |centre_m: f32, min_m: f32, n: usize| {
-                    let first = ((centre_m - radius_m - min_m) / cell_m - 0.5).ceil();
-                    let last = ((centre_m + radius_m - min_m) / cell_m - 0.5).floor();
-                    let clamp = |v: f32| v.clamp(0.0, n as f32) as usize;
-                    clamp(first)..clamp(last + 1.0)
-                };
-                for r in span(b.x_m, grid.x_min_m, rows) {
-                    for c in span(b.y_m, grid.y_min_m, cols) {
-                        let (x, y) = feature_cell_centre(grid, stride, r, c);
-                        let d = (x - b.x_m).hypot(y - b.y_m);
-                        let slot = &mut closest[r * cols + c];
-                        if d < radius_m && slot.is_none_or(|(best, _)| d < best) {
-                            *slot = Some((d, l));
-                        }
+                for (r, c, d) in cells_within(grid, stride, [rows, cols], (b.x_m, b.y_m), radius_m)
+                {
+                    let slot = &mut closest[r * cols + c];
+                    if slot.is_none_or(|(best, _)| d < best) {
+                        *slot = Some((d, l));
                     }
                 }
             }

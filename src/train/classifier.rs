@@ -20,7 +20,7 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
-use super::{first_seeds, progress_bar, TrainConfig, TrainError};
+use super::{first_seeds, progress_bar, TrainConfig, TrainError, TrainParams};
 use crate::boxes::VehicleClass;
 use crate::dataset::{stack, Example, ExampleBuilder, FrameSelection};
 use crate::inference::{TrainedModel, CONFIG_FILE, WEIGHTS_FILE};
@@ -29,7 +29,8 @@ use crate::model::classification_head::{
 };
 use crate::model::detection::LOG_SIZE_RANGE;
 use crate::model::detection_head::{channel, HEAD_CHANNELS};
-use crate::model::{feature_cell_centre, init_seeded, ActorLabel};
+use crate::model::detection_targets::cells_within;
+use crate::model::{init_seeded, ActorLabel};
 use crate::sim::{SceneDraw, Split};
 
 /// Largest number of feature rows kept (compact: 66 f32 each, about 1 GiB in all).
@@ -190,7 +191,15 @@ pub fn train_classifier(
     let mut order: Vec<usize> = (0..train.classes.len()).collect();
     let mut rng = rand::rngs::StdRng::seed_from_u64(options.seed);
     let bar = progress_bar(progress, options.steps, 0);
-    let (mut recent, mut position) = (Vec::new(), order.len());
+    // Cosine decay to 5 % of the rate, no warm-up.
+    let schedule = TrainParams {
+        steps: options.steps,
+        learning_rate: options.learning_rate,
+        warmup_steps: 0,
+        final_lr_fraction: 0.05,
+        ..TrainParams::default()
+    };
+    let (mut losses, mut position) = (Vec::with_capacity(options.steps), order.len());
     for step in 0..options.steps {
         if position + options.batch_rows > order.len() {
             order.shuffle(&mut rng);
@@ -212,16 +221,9 @@ pub fn train_classifier(
         if !value.is_finite() {
             return Err(TrainError::NonFiniteLoss { step, value });
         }
-        // Cosine decay to 5 % of the rate.
-        let progress_share = step as f64 / options.steps as f64;
-        let rate = options.learning_rate
-            * (0.05 + 0.95 * 0.5 * (1.0 + (std::f64::consts::PI * progress_share).cos()));
         let grads = GradientsParams::from_grads(loss.backward(), &head);
-        head = optimizer.step(rate, head, grads);
-        recent.push(value);
-        if recent.len() > 100 {
-            recent.remove(0);
-        }
+        head = optimizer.step(schedule.learning_rate_at(step), head, grads);
+        losses.push(value);
         bar.set_message(format!("loss {value:.4}"));
         bar.inc(1);
     }
@@ -253,7 +255,10 @@ pub fn train_classifier(
         options: options.clone(),
         train_rows,
         class_weights,
-        final_loss: recent.iter().sum::<f32>() / recent.len().max(1) as f32,
+        final_loss: {
+            let last = &losses[losses.len().saturating_sub(100)..];
+            last.iter().sum::<f32>() / last.len().max(1) as f32
+        },
         val_confusion,
     };
 
@@ -374,27 +379,10 @@ fn positive_cells(
     [h, w]: [usize; 2],
     radius_m: f32,
 ) -> Vec<usize> {
-    let cell_m = stride as f32 * grid.resolution_m;
-    let span = |centre_m: f32, min_m: f32, n: usize| {
-        let first = ((centre_m - radius_m - min_m) / cell_m - 0.5)
-            .ceil()
-            .clamp(0.0, n as f32) as usize;
-        let last = ((centre_m + radius_m - min_m) / cell_m - 0.5)
-            .floor()
-            .clamp(-1.0, n as f32 - 1.0);
-        first..(last + 1.0) as usize
-    };
-    let b = &label.bbox;
-    let mut cells = Vec::new();
-    for r in span(b.x_m, grid.x_min_m, h) {
-        for q in span(b.y_m, grid.y_min_m, w) {
-            let (x, y) = feature_cell_centre(grid, stride, r, q);
-            if (x - b.x_m).hypot(y - b.y_m) < radius_m {
-                cells.push(r * w + q);
-            }
-        }
-    }
-    cells
+    let centre_m = (label.bbox.x_m, label.bbox.y_m);
+    cells_within(grid, stride, [h, w], centre_m, radius_m)
+        .map(|(r, q, _)| r * w + q)
+        .collect()
 }
 
 #[cfg(test)]
