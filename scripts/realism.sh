@@ -13,20 +13,25 @@ itx=${ITX:-target/release/itx}
 out=${1:-target/realism}
 [[ -x "$itx" ]] || { echo "$itx is not an executable; build it or set ITX" >&2; exit 2; }
 
-# model and height of the cloud's origin above the road [m]: KITTI's HDL-64E at 1.73 m, the
-# others at the simulator's 1.84 m.
-sensors="hdl32e:1.84 hdl64e:1.73 vlp32c:1.84 vlp16:1.84 os1_64:1.84 os1_128:1.84 pandar40p:1.84"
+# model, height of the cloud's origin above the road [m] (KITTI's HDL-64E at 1.73 m, the
+# others at the simulator's 1.84 m) and world: `splits` as the simulator's splits, `roadside`
+# with hedges, walls and fences, and foliage, fences and windows that rays enter
+# (`itx simulate --roadside --see-through`).
+sensors="hdl32e:1.84:splits hdl32e:1.84:roadside hdl64e:1.73:splits hdl64e:1.73:roadside
+  vlp32c:1.84:splits vlp16:1.84:splits os1_64:1.84:splits os1_128:1.84:splits pandar40p:1.84:splits"
 sources=()
 for entry in $sensors; do
-  model=${entry%%:*}
-  height=${entry#*:}
-  mkdir -p "$out/sim_$model"
+  IFS=: read -r model height world <<<"$entry"
+  name="sim_$model"
+  flags=()
+  [[ $world == roadside ]] && { name+="_roadside"; flags=(--roadside --see-through); }
+  mkdir -p "$out/$name"
   for seed in 20001 20002 20003; do
-    bag="$out/sim_$model/seed_$seed"
+    bag="$out/$name/seed_$seed"
     [[ -e "$bag/metadata.yaml" ]] || { rm -rf "$bag"; "$itx" simulate --seed "$seed" --duration 1s \
-      --lidar "$model" --lidar-height-m "$height" --out "$bag" >/dev/null; }
+      --lidar "$model" --lidar-height-m "$height" "${flags[@]}" --out "$bag" >/dev/null; }
   done
-  sources+=("$out/sim_$model")
+  sources+=("$out/$name")
 done
 real=()
 [[ -d data/real/bags ]] && real=(data/real/bags/*)

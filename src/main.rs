@@ -30,7 +30,7 @@ use interaction_transformer::replay::sources::{self, score_sources};
 use interaction_transformer::ros::args::NodeArgs;
 use interaction_transformer::shutdown::ShutdownSignal;
 use interaction_transformer::sim::{
-    lanelet2_xml, record_scenario, LidarModel, SimConfig, Split, World,
+    lanelet2_xml, record_scenario, LidarModel, SimConfig, Split, World, WorldConfig,
 };
 use interaction_transformer::train::classifier::{train_classifier, ClassifierOptions};
 use interaction_transformer::train::{self, RunOptions, TrainConfig};
@@ -95,6 +95,12 @@ enum Command {
         /// The LiDAR's height above the ground under `base_link` [m] (default 1.84).
         #[arg(long)]
         lidar_height_m: Option<f64>,
+        /// Add hedges, bushes, low walls and fences behind the sidewalks (`WorldConfig::roadside`).
+        #[arg(long)]
+        roadside: bool,
+        /// Let rays into foliage, fences and car windows (`WorldConfig::see_through`).
+        #[arg(long)]
+        see_through: bool,
         /// Also write the scene's roads as a Lanelet2 map (`.osm`) here.
         #[arg(long)]
         lanelet2: Option<PathBuf>,
@@ -734,6 +740,8 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             zstd_level,
             lidar,
             lidar_height_m,
+            roadside,
+            see_through,
             lanelet2,
         } => {
             let shutdown = ShutdownSignal::install()?;
@@ -744,6 +752,10 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             let mut config = SimConfig {
                 seed,
                 duration_s: duration,
+                world: WorldConfig {
+                    roadside,
+                    see_through,
+                },
                 ..SimConfig::default()
             };
             if let Some(model) = lidar {

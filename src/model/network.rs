@@ -534,6 +534,19 @@ impl InteractionTransformerNet {
         })
     }
 
+    /// This net without its classification head (for training that changes the features the
+    /// head reads).
+    pub fn without_classifier(self) -> Self {
+        Self {
+            classifier: None,
+            config: ModelConfig {
+                classification: None,
+                ..self.config
+            },
+            ..self
+        }
+    }
+
     /// Detections and trajectories of one BEV frame on `device`, for the node.
     pub fn infer(&self, frame: &BevTensor, device: &Device) -> Result<Inference, NetError> {
         let found = self.detect_frame(frame, device)?;

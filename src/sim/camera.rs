@@ -347,6 +347,7 @@ mod tests {
             },
             velocity: Vector2::zeros(),
             owner: Owner::Static(StaticKind::Building),
+            mean_free_path_m: None,
             reflectivity: 0.3,
             colour_rgb: [220, 20, 20],
         };

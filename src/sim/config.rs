@@ -5,6 +5,7 @@ use super::labels::LabelConfig;
 use super::lidar::LidarConfig;
 use super::map_raster::MapConfig;
 use super::traffic::TrafficConfig;
+use super::world::WorldConfig;
 use super::SimError;
 
 /// Everything that defines a scenario; the same config gives the same bytes.
@@ -31,6 +32,8 @@ pub struct SimConfig {
     pub map: MapConfig,
     pub labels: LabelConfig,
     pub traffic: TrafficConfig,
+    /// What the world holds beyond the splits' clutter (nothing more by default).
+    pub world: WorldConfig,
 }
 
 impl Default for SimConfig {
@@ -49,6 +52,7 @@ impl Default for SimConfig {
             map: MapConfig::default(),
             labels: LabelConfig::default(),
             traffic: TrafficConfig::default(),
+            world: WorldConfig::default(),
         }
     }
 }

@@ -10,7 +10,9 @@
 //!
 //! Modelled: a jittered-grid network of straight and curved one- and two-lane-per-direction
 //! roads with signalised four-way and priority T intersections, markings, sidewalks and
-//! rolling terrain; façades, poles, trees, barriers and parked cars; cars, vans, trucks and
+//! rolling terrain; façades, poles, trees, barriers and parked cars (with [`WorldConfig`] also
+//! hedges, bushes, low walls and fences, and foliage, fences and car windows that rays enter
+//! and pass through); cars, vans, trucks and
 //! buses (multi-box shapes) driving by IDM with stop lines, gap acceptance, first-come right of
 //! way, lane changes, turns, double parking and pulling out; rolling-shutter LiDARs
 //! from the common sensors' beam tables (HDL-32E by default); a rasterised pinhole camera. Not modelled: pedestrians and cyclists, weather, sensor
@@ -58,7 +60,7 @@ pub use splits::Split;
 pub use surface::Surface;
 pub use terrain::Terrain;
 pub use traffic::{ActorFrame, TrafficConfig, VehicleSizes, VehicleSpec};
-pub use world::{StaticKind, World};
+pub use world::{StaticKind, World, WorldConfig};
 
 use thiserror::Error;
 

@@ -8,7 +8,7 @@ use super::shape::{vehicle_parts, OrientedBox, VehicleClass};
 use super::surface::{Surface, SurfaceRaster};
 use super::terrain::Terrain;
 use super::traffic::{ActorFrame, VehicleSpec};
-use super::world::{StaticKind, World};
+use super::world::{StaticKind, World, GLASS_PATH_M};
 
 /// What a ray hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,6 +29,10 @@ pub struct Primitive {
     /// Diffuse LiDAR reflectivity in [0, 1].
     pub reflectivity: f64,
     pub colour_rgb: [u8; 3],
+    /// `None` for a solid box. For a box rays can enter (foliage, fences, glass): the mean
+    /// distance [m] a ray travels inside before it returns, exponentially distributed; a ray
+    /// whose draw takes it out of the far side passes through.
+    pub mean_free_path_m: Option<f64>,
 }
 
 /// A ray's first hit.
@@ -101,6 +105,7 @@ impl<'w> Scene<'w> {
                 owner: Owner::Static(part.kind),
                 reflectivity,
                 colour_rgb,
+                mean_free_path_m: part.mean_free_path_m,
             });
         }
         for (i, (f, spec)) in frames.iter().zip(specs).enumerate() {
@@ -247,7 +252,17 @@ impl<'w> Scene<'w> {
                         centre: p.shape.centre + (p.velocity * dt_s).push(0.0),
                         ..p.shape
                     };
-                    if let Some((t, normal)) = shifted.ray_hit(origin, dir, best_t) {
+                    let hit = match p.mean_free_path_m {
+                        None => shifted.ray_hit(origin, dir, best_t),
+                        Some(path_m) => {
+                            shifted.ray_span(origin, dir).and_then(|(t_in, t_out, _)| {
+                                let t = t_in - path_m * ray_uniform(origin, dir, k).ln();
+                                // Inside foliage the surface faces every way: the ray sees it head-on.
+                                (t < t_out).then_some((t, -dir))
+                            })
+                        }
+                    };
+                    if let Some((t, normal)) = hit {
                         if t < best_t {
                             best_t = t;
                             best = Some(Hit {
@@ -280,7 +295,19 @@ impl<'w> Scene<'w> {
     }
 }
 
-/// The boxes of vehicle `id` at frame `f`, standing on the ground.
+/// A uniform draw in (0, 1] fixed by the ray and the primitive it crosses, so a scene casts the
+/// same points however often it is cast.
+fn ray_uniform(origin: &Vector3<f64>, dir: &Vector3<f64>, primitive: u32) -> f64 {
+    let mut h = u64::from(primitive) ^ 0x243F_6A88_85A3_08D3;
+    for v in [origin.x, origin.y, origin.z, dir.x, dir.y, dir.z] {
+        h = super::noise::mix(h ^ v.to_bits());
+    }
+    ((h >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+}
+
+/// The boxes of vehicle `id` at frame `f`, standing on the ground. With
+/// [`World::see_through`] a car's or van's greenhouse is glass rays enter, under a solid
+/// 0.1 m roof.
 pub fn vehicle_primitives(
     world: &World,
     f: &ActorFrame,
@@ -292,24 +319,35 @@ pub fn vehicle_primitives(
     let velocity = Vector2::new(f.vx_mps, f.vy_mps);
     let parts = vehicle_parts(spec.class, spec.size_m);
     let glass = matches!(spec.class, VehicleClass::Car | VehicleClass::Van);
-    parts
-        .iter()
-        .enumerate()
-        .map(|(k, part)| {
-            let (reflectivity, colour_rgb) = match k {
-                0..=3 => (0.05, [28, 28, 30]),
-                5 if glass => (0.08, shade(spec.colour_rgb, 0.45)),
-                _ => (spec.reflectivity, spec.colour_rgb),
-            };
-            Primitive {
-                shape: part.placed(&origin, f.yaw_rad),
-                velocity,
-                owner: Owner::Actor(id),
-                reflectivity,
-                colour_rgb,
+    let primitive = |part: &OrientedBox, reflectivity, colour_rgb, mean_free_path_m| Primitive {
+        shape: part.placed(&origin, f.yaw_rad),
+        velocity,
+        owner: Owner::Actor(id),
+        reflectivity,
+        colour_rgb,
+        mean_free_path_m,
+    };
+    let mut prims = Vec::with_capacity(parts.len() + 1);
+    for (k, part) in parts.iter().enumerate() {
+        match k {
+            0..=3 => prims.push(primitive(part, 0.05, [28, 28, 30], None)),
+            5 if glass && world.see_through => {
+                let roof_m = 0.1f64.min(part.half_m.z);
+                let mut pane = *part;
+                pane.half_m.z -= roof_m / 2.0;
+                pane.centre.z -= roof_m / 2.0;
+                let mut roof = *part;
+                roof.half_m.z = roof_m / 2.0;
+                roof.centre.z = part.centre.z + part.half_m.z - roof_m / 2.0;
+                let tint = shade(spec.colour_rgb, 0.45);
+                prims.push(primitive(&pane, 0.08, tint, Some(GLASS_PATH_M)));
+                prims.push(primitive(&roof, spec.reflectivity, spec.colour_rgb, None));
             }
-        })
-        .collect()
+            5 if glass => prims.push(primitive(part, 0.08, shade(spec.colour_rgb, 0.45), None)),
+            _ => prims.push(primitive(part, spec.reflectivity, spec.colour_rgb, None)),
+        }
+    }
+    prims
 }
 
 fn shade(c: [u8; 3], k: f64) -> [u8; 3] {
@@ -335,5 +373,10 @@ fn static_look(kind: StaticKind, object: u32) -> (f64, [u8; 3]) {
             [[55, 100, 45], [70, 115, 50], [45, 85, 40]][object as usize % 3],
         ),
         StaticKind::Barrier => (0.5, [205, 205, 200]),
+        StaticKind::Wall => (
+            0.3,
+            [[170, 160, 150], [130, 120, 115], [185, 180, 170]][object as usize % 3],
+        ),
+        StaticKind::Fence => (0.35, [110, 115, 110]),
     }
 }

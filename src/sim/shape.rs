@@ -35,9 +35,21 @@ impl OrientedBox {
         dir: &Vector3<f64>,
         max_t: f64,
     ) -> Option<(f64, Vector3<f64>)> {
+        self.ray_span(origin, dir)
+            .filter(|&(t_in, _, _)| t_in <= max_t)
+            .map(|(t_in, _, normal)| (t_in, normal))
+    }
+
+    /// Where the ray `origin + t·dir` (t ≥ 0) enters and leaves the box, and the outward unit
+    /// normal where it enters (map frame). Origins inside the box give `None`.
+    pub fn ray_span(
+        &self,
+        origin: &Vector3<f64>,
+        dir: &Vector3<f64>,
+    ) -> Option<(f64, f64, Vector3<f64>)> {
         let o = self.local_vector(&(origin - self.centre));
         let d = self.local_vector(dir);
-        let (mut t_near, mut t_far, mut axis, mut sign) = (0.0f64, max_t, usize::MAX, 0.0);
+        let (mut t_near, mut t_far, mut axis, mut sign) = (0.0f64, f64::INFINITY, usize::MAX, 0.0);
         for k in 0..3 {
             if d[k].abs() < 1e-12 {
                 if o[k].abs() > self.half_m[k] {
@@ -70,7 +82,7 @@ impl OrientedBox {
         }
         let mut n = Vector3::zeros();
         n[axis] = sign;
-        Some((t_near, self.map_vector(&n)))
+        Some((t_near, t_far, self.map_vector(&n)))
     }
 
     /// Whether map point `p` lies inside the box grown by `margin_m` on every side.
@@ -245,6 +257,17 @@ mod tests {
         assert!(b
             .ray_hit(&Vector3::new(0.0, 0.0, 1.0), &Vector3::x(), 8.0)
             .is_none());
+        // The ray leaves through the far face, 2 m on; a slanted one crosses less of the box.
+        let (t_in, t_out, _) = b
+            .ray_span(&Vector3::new(0.0, 0.0, 1.0), &Vector3::x())
+            .unwrap();
+        assert!((t_in - 9.0).abs() < 1e-9 && (t_out - 11.0).abs() < 1e-9);
+        // Falling 0.2 m per metre from 1.9 m up, it enters at x = 9 and leaves through the
+        // bottom at x = 9.5.
+        let down = Vector3::new(1.0, 0.0, -0.2).normalize();
+        let (t_in, t_out, _) = b.ray_span(&Vector3::new(0.0, 0.0, 1.9), &down).unwrap();
+        assert!((t_in * down.x - 9.0).abs() < 1e-9, "{t_in}");
+        assert!((t_out * down.x - 9.5).abs() < 1e-9, "{t_out}");
         assert!(b.contains(&Vector3::new(10.5, 1.9, 0.1), 0.0));
         assert!(!b.contains(&Vector3::new(11.5, 0.0, 1.0), 0.0));
     }

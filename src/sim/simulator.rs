@@ -134,7 +134,7 @@ impl Simulator {
     /// Generates the world and traffic of `config.seed`.
     pub fn new(config: SimConfig) -> Result<Self, SimError> {
         config.validate()?;
-        let world = World::generate(config.seed);
+        let world = World::generate_with(config.seed, config.world);
         let horizon_s = config.warmup_s + config.duration_s;
         let traffic = Traffic::populate(&world, &config.traffic, config.seed, horizon_s);
         let specs = (0..traffic.vehicle_count())

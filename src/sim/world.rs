@@ -1,9 +1,11 @@
 //! The static world of a scenario: terrain, road network, ground materials and the clutter off
-//! the road (building façades, poles, trees, barriers) that makes not every LiDAR blob a vehicle.
+//! the road (building façades, poles, trees, barriers; with [`WorldConfig::roadside`] also
+//! hedges, bushes, low walls and fences) that makes not every LiDAR blob a vehicle.
 
 use nalgebra::{Vector2, Vector3};
 use rand::rngs::StdRng;
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 use super::noise::{sub_rng, Stream};
 use super::road::{LaneId, RoadNetwork, SIDEWALK_M};
@@ -19,6 +21,10 @@ pub enum StaticKind {
     Trunk,
     Foliage,
     Barrier,
+    /// Low garden and boundary walls.
+    Wall,
+    /// Wire and lattice fences.
+    Fence,
 }
 
 /// One box of static clutter.
@@ -28,7 +34,34 @@ pub struct StaticPart {
     pub shape: OrientedBox,
     /// Index of the object (building, tree …) it belongs to; colours vary per object.
     pub object: u32,
+    /// For parts rays can enter (foliage, fences): the mean distance a ray travels inside
+    /// before it returns [m] ([`super::Primitive::mean_free_path_m`]); `None` for solid ones.
+    pub mean_free_path_m: Option<f64>,
 }
+
+/// What the world holds beyond the roads, buildings, poles, trees and barriers every scenario
+/// has. The default is the world of the simulator's splits (their figures stay comparable
+/// across weights); training can ask for more of what real streets hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WorldConfig {
+    /// Hedges, bushes, low walls and fences behind the sidewalks, as on KITTI's residential
+    /// streets: long, knee- to head-high things at the kerb side that are not parked cars.
+    pub roadside: bool,
+    /// Rays enter foliage (tree crowns, hedges, bushes), fences and car windows and return
+    /// from somewhere inside or pass through, instead of from a solid surface: vegetation
+    /// comes out as a scatter of points and cars lose most of their window returns.
+    pub see_through: bool,
+}
+
+/// Mean free path of a ray in foliage [m]: a crown or hedge returns mostly from its outer
+/// half metre, with a few points from deeper in.
+const FOLIAGE_PATH_M: f64 = 0.4;
+/// Mean free path through a car's glass greenhouse [m]: about half the rays that cross it
+/// return (from the interior), the rest pass through.
+pub(crate) const GLASS_PATH_M: f64 = 1.5;
+/// Mean free path through a wire fence of 0.1 m [m]: a third of the rays return.
+const FENCE_PATH_M: f64 = 0.25;
 
 /// Everything that does not move.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,14 +75,22 @@ pub struct World {
     /// Corners of the world rectangle in `map` [m].
     pub min_m: Vector2<f64>,
     pub max_m: Vector2<f64>,
+    /// [`WorldConfig::see_through`]: car windows let rays in too.
+    pub see_through: bool,
 }
 
 /// Margin of the world rectangle around the outermost nodes [m].
 const MARGIN_M: f64 = 60.0;
 
 impl World {
-    /// The world of scenario `seed`.
+    /// The world of scenario `seed`, as the simulator's splits have it.
     pub fn generate(seed: u64) -> Self {
+        Self::generate_with(seed, WorldConfig::default())
+    }
+
+    /// The world of scenario `seed` with `config`'s additions. They draw from their own random
+    /// stream, so the roads, buildings and trees are those of [`World::generate`].
+    pub fn generate_with(seed: u64, config: WorldConfig) -> Self {
         let mut rng = sub_rng(seed, Stream::World, 0);
         let terrain = Terrain::random(&mut rng);
         let roads = RoadNetwork::generate(&mut rng);
@@ -69,8 +110,22 @@ impl World {
             parking_lanes: Vec::new(),
             min_m,
             max_m,
+            see_through: false,
         };
         world.place_clutter(&mut rng);
+        if config.roadside {
+            world.place_roadside(&mut sub_rng(seed, Stream::World, 1));
+        }
+        if config.see_through {
+            for part in &mut world.statics {
+                part.mean_free_path_m = match part.kind {
+                    StaticKind::Foliage => Some(FOLIAGE_PATH_M),
+                    StaticKind::Fence => Some(FENCE_PATH_M),
+                    _ => None,
+                };
+            }
+        }
+        world.see_through = config.see_through;
         world
     }
 
@@ -154,6 +209,7 @@ impl World {
                             kind: StaticKind::Barrier,
                             shape,
                             object,
+                            mean_free_path_m: None,
                         });
                         s += 3.7;
                     }
@@ -169,6 +225,7 @@ impl World {
                             kind: StaticKind::Pole,
                             shape,
                             object,
+                            mean_free_path_m: None,
                         });
                         object += 1;
                     }
@@ -187,6 +244,7 @@ impl World {
                             kind: StaticKind::Trunk,
                             shape: trunk,
                             object,
+                            mean_free_path_m: None,
                         });
                         for yaw in [0.0, std::f64::consts::FRAC_PI_4] {
                             let size = Vector3::new(crown, crown, crown_h);
@@ -195,6 +253,7 @@ impl World {
                                 kind: StaticKind::Foliage,
                                 shape,
                                 object,
+                                mean_free_path_m: None,
                             });
                         }
                         object += 1;
@@ -226,11 +285,90 @@ impl World {
                                 kind: StaticKind::Building,
                                 shape,
                                 object,
+                                mean_free_path_m: None,
                             });
                             object += 1;
                         }
                         s += length + rng.random_range(0.0..6.0);
                     }
+                }
+            }
+        }
+    }
+
+    /// Hedges, low walls and fences along the back of the sidewalks, in runs with gaps, and
+    /// bushes on the verges beyond ([`WorldConfig::roadside`]).
+    fn place_roadside(&mut self, rng: &mut StdRng) {
+        let mut object = self.statics.iter().map(|p| p.object + 1).max().unwrap_or(0);
+        for r in 0..self.roads.roads.len() {
+            let road = self.roads.roads[r].clone();
+            let half = road.half_width_m();
+            for side in [-1.0f64, 1.0] {
+                let at = |s: f64, lat: f64| {
+                    road.centre.point_at(s) + road.centre.left_normal_at(s) * (side * lat)
+                };
+                let heading = |s: f64| road.centre.heading_at(s);
+                let (s_lo, s_hi) = (road.start_m + 4.0, road.end_m - 4.0);
+                let boundary = match rng.random_range(0.0..1.0) {
+                    x if x < 0.4 => Some(StaticKind::Foliage),
+                    x if x < 0.6 => Some(StaticKind::Wall),
+                    x if x < 0.75 => Some(StaticKind::Fence),
+                    _ => None,
+                };
+                if let Some(kind) = boundary {
+                    let (depth_m, height_m) = match kind {
+                        StaticKind::Foliage => {
+                            (rng.random_range(0.6..1.5), rng.random_range(0.8..2.2))
+                        }
+                        StaticKind::Wall => (0.3, rng.random_range(0.5..1.6)),
+                        _ => (0.1, rng.random_range(1.0..2.0)),
+                    };
+                    let lateral_m = half + SIDEWALK_M + 0.1 + depth_m / 2.0;
+                    let mut s = s_lo + rng.random_range(0.0..5.0);
+                    while s < s_hi {
+                        let length_m = rng.random_range(4.0..24.0f64).min(s_hi - s);
+                        // Boxes of at most 4 m follow the road's curve.
+                        let pieces = (length_m / 4.0).ceil().max(1.0);
+                        let piece_m = length_m / pieces;
+                        for i in 0..pieces as usize {
+                            let mid = s + (i as f64 + 0.5) * piece_m;
+                            let (c, yaw) = (at(mid, lateral_m), heading(mid));
+                            let corners = footprint(c, piece_m, depth_m, yaw);
+                            if self.footprint_clear(&corners, Surface::Grass) {
+                                let size = Vector3::new(piece_m, depth_m, height_m);
+                                let shape = self.standing(c, size, yaw, 0.0);
+                                self.statics.push(StaticPart {
+                                    kind,
+                                    shape,
+                                    object,
+                                    mean_free_path_m: None,
+                                });
+                            }
+                        }
+                        object += 1;
+                        s += length_m + rng.random_range(1.0..10.0);
+                    }
+                }
+                let mut s = s_lo + rng.random_range(0.0..15.0);
+                while s < s_hi {
+                    let size = Vector3::new(
+                        rng.random_range(0.8..3.0),
+                        rng.random_range(0.8..2.5),
+                        rng.random_range(0.4..1.8),
+                    );
+                    let c = at(s, half + SIDEWALK_M + rng.random_range(0.5..6.0));
+                    let yaw = rng.random_range(0.0..std::f64::consts::PI);
+                    if self.footprint_clear(&footprint(c, size.x, size.y, yaw), Surface::Grass) {
+                        let shape = self.standing(c, size, yaw, 0.0);
+                        self.statics.push(StaticPart {
+                            kind: StaticKind::Foliage,
+                            shape,
+                            object,
+                            mean_free_path_m: None,
+                        });
+                        object += 1;
+                    }
+                    s += rng.random_range(6.0..30.0);
                 }
             }
         }
@@ -247,5 +385,51 @@ impl World {
         ]
         .iter()
         .all(|d| !self.surface.at(xy.x + d.x, xy.y + d.y).is_drivable())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roadside_clutter_adds_to_the_splits_world_and_stays_off_the_road() {
+        let plain = World::generate(7);
+        let config = WorldConfig {
+            roadside: true,
+            see_through: true,
+        };
+        let world = World::generate_with(7, config);
+        assert_eq!(world.roads, plain.roads);
+        let kept = plain.statics.len();
+        assert!(
+            world.statics.len() > kept + 50,
+            "{} parts",
+            world.statics.len()
+        );
+        for (mine, theirs) in world.statics.iter().zip(&plain.statics) {
+            assert_eq!((mine.kind, mine.shape), (theirs.kind, theirs.shape));
+        }
+        let added = &world.statics[kept..];
+        for kind in [StaticKind::Foliage, StaticKind::Wall, StaticKind::Fence] {
+            assert!(added.iter().any(|p| p.kind == kind), "no {kind:?} added");
+        }
+        for part in added {
+            let c = part.shape.centre;
+            assert_eq!(world.surface.at(c.x, c.y), Surface::Grass, "{part:?}");
+            let top_m = c.z + part.shape.half_m.z - world.ground_z_m(c.x, c.y);
+            assert!(
+                (0.3..=2.3).contains(&top_m),
+                "{:?} {top_m} m high",
+                part.kind
+            );
+        }
+        // Rays enter foliage and fences only, and only when asked.
+        for part in &world.statics {
+            let porous = matches!(part.kind, StaticKind::Foliage | StaticKind::Fence);
+            assert_eq!(part.mean_free_path_m.is_some(), porous, "{:?}", part.kind);
+        }
+        assert!(plain.statics.iter().all(|p| p.mean_free_path_m.is_none()));
+        assert!(world.see_through && !plain.see_through);
     }
 }

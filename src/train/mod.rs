@@ -143,11 +143,12 @@ impl TrainConfig {
         .scene_for_samples(self.description.perception.bev.max_sweeps, frames_per_scene)
     }
 
-    /// The training scenes: [`Self::scene_template`] with `train.vehicle_sizes` and a sensor
-    /// drawn per scene by `train.sensors`.
+    /// The training scenes: [`Self::scene_template`] with `train.vehicle_sizes`, `train.world`
+    /// and a sensor drawn per scene by `train.sensors`.
     pub fn training_scenes(&self, frames_per_scene: usize) -> SceneDraw {
         let mut template = self.scene_template(frames_per_scene);
         template.traffic.sizes = self.train.vehicle_sizes;
+        template.world = self.train.world;
         SceneDraw {
             template,
             sensors: self.train.sensors.clone(),
@@ -337,14 +338,38 @@ fn train_whole_network(
         )?,
     };
     let train_device = device.clone().autodiff();
+    // Initial weights may carry a classification head (`itx train-classifier`). It reads the
+    // detector's features, which this training changes, so it is loaded and then left out;
+    // train a head again on the new weights.
+    let init_classification = match weights_dir {
+        Some(dir) => {
+            TrainConfig::load(&dir.join(CONFIG_FILE))?
+                .description
+                .model
+                .classification
+        }
+        None => None,
+    };
+    let init_model = ModelConfig {
+        classification: init_classification.clone(),
+        ..config.description.model.clone()
+    };
     let mut model = try_init_seeded(&train_device, config.train.seed, || {
-        config.description.model.init(&train_device)
+        init_model.init(&train_device)
     })?;
     if let Some(dir) = weights_dir {
         let model_path = dir.join("model.bpk");
         model = model
             .try_load_file(&model_path)
             .map_err(|e| checkpoint_error(&model_path, format!("{e:?}")))?;
+        if init_classification.is_some() {
+            eprintln!(
+                "{}: its classification head is left out (run `itx train-classifier` on the \
+                 new weights)",
+                model_path.display()
+            );
+            model = model.without_classifier();
+        }
     }
     train_loop(model, &data, config, device, out_dir, options)
 }

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::dataset::{Augmentation, FrameSelection};
 use crate::model::network::ModelConfig;
-use crate::sim::{SensorDraw, VehicleSizes};
+use crate::sim::{SensorDraw, VehicleSizes, WorldConfig};
 
 /// Which widths the model is built with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -103,6 +103,9 @@ pub struct TrainParams {
     pub sensors: SensorDraw,
     /// How the training scenes' vehicle sizes are drawn (validation keeps the simulator's own).
     pub vehicle_sizes: VehicleSizes,
+    /// What the training scenes' worlds hold beyond the splits' clutter ([`WorldConfig`];
+    /// validation keeps the splits' world).
+    pub world: WorldConfig,
 }
 
 impl Default for TrainParams {
@@ -125,6 +128,7 @@ impl Default for TrainParams {
             augment: Augmentation::default(),
             sensors: SensorDraw::default(),
             vehicle_sizes: VehicleSizes::Uniform,
+            world: WorldConfig::default(),
         }
     }
 }

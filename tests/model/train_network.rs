@@ -14,7 +14,8 @@ use interaction_transformer::dataset::{
     labels_in_base, scene_samples, stack, Example, ExampleBuilder,
 };
 use interaction_transformer::dataset::{FrameSelection, InteractTrace};
-use interaction_transformer::inference::default_device;
+use interaction_transformer::inference::{default_device, TrainedModel};
+use interaction_transformer::model::classification_head::ClassificationHeadConfig;
 use interaction_transformer::model::network::ActorSource;
 use interaction_transformer::model::try_init_seeded;
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
@@ -336,6 +337,34 @@ fn a_run_from_trained_weights_starts_where_they_left_off_with_a_fresh_schedule()
         matches!(&err, train::TrainError::Checkpoint { path, .. } if path.ends_with("model.bpk")),
         "{err}"
     );
+
+    // Weights with a classification head (`itx train-classifier`) start a run too. The head
+    // reads the features the run changes, so the new weights leave it out.
+    let base = TrainedModel::load(trained_dir.path(), &flex).unwrap();
+    let head = ClassificationHeadConfig::new(base.config().model.detector.bev.output_channels);
+    let net = base
+        .net()
+        .clone()
+        .with_classifier(head.init(&flex), head)
+        .unwrap();
+    let with_head = tempfile::tempdir().unwrap();
+    let mut described = TrainConfig::of_model(&base).unwrap();
+    described.description.model = net.config().clone();
+    net.save_file(with_head.path().join("model.bpk")).unwrap();
+    described
+        .save(&with_head.path().join("config.json"))
+        .unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let from_head =
+        train::run_from_weights(&more, &flex, out.path(), with_head.path(), options).unwrap();
+    assert!(
+        (first(&from_head) - first(&continued)).abs() < 1e-4,
+        "the same detector and prediction stage: {:?} vs {:?}",
+        from_head.steps,
+        continued.steps
+    );
+    let retrained = TrainedModel::load(out.path(), &flex).unwrap();
+    assert!(retrained.config().model.classification.is_none());
 }
 
 #[test]

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Point3, Vector2, Vector3};
 
 use interaction_transformer::sim::{
     vehicle_parts, LidarConfig, LidarModel, OrientedBox, Owner, Primitive, Scene, SimConfig,
-    Simulator, StaticKind, Surface, VehicleClass, World,
+    Simulator, StaticKind, Surface, VehicleClass, World, WorldConfig,
 };
 
 #[test]
@@ -17,7 +17,23 @@ fn returns_lie_on_the_ground_vehicles_and_clutter_they_hit() {
         warmup_s: 10.0,
         ..Default::default()
     };
-    returns_lie_on_what_they_hit(config.clone(), 25_000..=40_000);
+    let plain = returns_lie_on_what_they_hit(config.clone(), 25_000..=40_000);
+    // Hedges, walls and fences added, foliage and car windows entered: every return still
+    // lies inside what it hit; cars lose returns through their glass.
+    let see_through = returns_lie_on_what_they_hit(
+        SimConfig {
+            world: WorldConfig {
+                roadside: true,
+                see_through: true,
+            },
+            ..config.clone()
+        },
+        20_000..=40_000,
+    );
+    assert!(
+        see_through.vehicles < plain.vehicles * 95 / 100,
+        "{see_through:?} against {plain:?}"
+    );
     // Another beam table on a lower, tilted mount: `base_from_lidar` (what `/tf_static`
     // carries) must hold the tilt, or the ground returns would leave the ground.
     let mut tilted = config;
@@ -27,7 +43,16 @@ fn returns_lie_on_the_ground_vehicles_and_clutter_they_hit() {
     returns_lie_on_what_they_hit(tilted, 12_000..=29_000);
 }
 
-fn returns_lie_on_what_they_hit(config: SimConfig, points_per_sweep: RangeInclusive<usize>) {
+/// Returns of all sweeps by what they hit.
+#[derive(Debug)]
+struct ReturnCounts {
+    vehicles: usize,
+}
+
+fn returns_lie_on_what_they_hit(
+    config: SimConfig,
+    points_per_sweep: RangeInclusive<usize>,
+) -> ReturnCounts {
     let mut sim = Simulator::new(config).unwrap();
     let base_from_lidar = sim.base_from_lidar();
     let (mut ground, mut vehicles, mut clutter, mut sweeps) = (0, 0, 0, 0);
@@ -83,6 +108,7 @@ fn returns_lie_on_what_they_hit(config: SimConfig, points_per_sweep: RangeInclus
     }
     println!("{sweeps} sweeps: {ground} ground, {vehicles} vehicle, {clutter} clutter returns; worst ground error {worst_ground_m:.3} m");
     assert!(sweeps >= 5 && ground > 0 && vehicles > 0 && clutter > 0);
+    ReturnCounts { vehicles }
 }
 
 /// A vehicle of `class` and size standing on flat ground at (`x`, `y`) facing +x.
@@ -95,6 +121,7 @@ fn vehicle(class: VehicleClass, size: [f64; 3], x: f64, y: f64, id: u32) -> Vec<
             owner: Owner::Actor(id),
             reflectivity: 0.4,
             colour_rgb: [200, 0, 0],
+            mean_free_path_m: None,
         })
         .collect()
 }
@@ -149,6 +176,7 @@ fn vehicles_hidden_behind_a_bus_or_a_wall_get_no_returns() {
         owner: Owner::Static(StaticKind::Building),
         reflectivity: 0.35,
         colour_rgb: [150, 150, 150],
+        mean_free_path_m: None,
     };
     let mut prims = car(25.0, 2.0);
     prims.push(wall);
@@ -199,4 +227,85 @@ fn intensity_separates_paint_from_asphalt() {
             && p.ring < 32
             && p.time_s >= 0.0
             && p.time_s < 0.05));
+}
+
+#[test]
+fn rays_enter_foliage_and_return_from_inside_or_pass_through() {
+    let world = World::flat_empty();
+    // A hedge 1 m deep across the view at 10 m, a façade behind it at 14 m.
+    let hedge = |mean_free_path_m| Primitive {
+        shape: OrientedBox {
+            centre: Vector3::new(10.5, 0.0, 0.75),
+            half_m: Vector3::new(0.5, 8.0, 0.75),
+            yaw_rad: 0.0,
+        },
+        velocity: Vector2::zeros(),
+        owner: Owner::Static(StaticKind::Foliage),
+        reflectivity: 0.2,
+        colour_rgb: [60, 100, 50],
+        mean_free_path_m,
+    };
+    let facade = Primitive {
+        shape: OrientedBox {
+            centre: Vector3::new(15.0, 0.0, 4.0),
+            half_m: Vector3::new(1.0, 20.0, 4.0),
+            yaw_rad: 0.0,
+        },
+        velocity: Vector2::zeros(),
+        owner: Owner::Static(StaticKind::Building),
+        reflectivity: 0.35,
+        colour_rgb: [150, 150, 150],
+        mean_free_path_m: None,
+    };
+    let scan = |hedge: Primitive| {
+        let scene = Scene::from_primitives(
+            &world.terrain,
+            &world.surface,
+            vec![hedge, facade],
+            Vector2::zeros(),
+            90.0,
+            0.1,
+        );
+        let pose = Isometry3::translation(0.0, 0.0, 1.84);
+        let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(1);
+        LidarConfig::default().scan(&scene, |_| pose, &mut rng)
+    };
+    let on = |points: &[interaction_transformer::sim::LidarPoint], kind| {
+        points
+            .iter()
+            .filter(|p| {
+                p.owner == Owner::Static(kind) && p.xyz_m[2] < -0.45 && p.xyz_m[1].abs() < 5.0
+            })
+            .map(|p| p.xyz_m[0])
+            .collect::<Vec<_>>()
+    };
+    // Solid, the hedge hides the façade's foot: a ray that meets the façade below 1.39 m
+    // (z < −0.45 m in `lidar`) within 5 m of the axis crossed the hedge (1.5 m high) first.
+    let solid = scan(hedge(None));
+    assert!(!on(&solid, StaticKind::Foliage).is_empty());
+    assert!(on(&solid, StaticKind::Building).is_empty());
+    // Rays enter it: returns spread through its depth, and some reach the façade.
+    let porous = scan(hedge(Some(0.4)));
+    assert_eq!(
+        porous,
+        scan(hedge(Some(0.4))),
+        "the same scene casts the same points"
+    );
+    let depths = on(&porous, StaticKind::Foliage);
+    let (near, far) = depths
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    assert!(
+        near >= 9.9 && far <= 11.1,
+        "hedge returns at x {near}..{far} m"
+    );
+    assert!(far - near > 0.6, "returns only at x {near}..{far} m");
+    let through = on(&porous, StaticKind::Building).len();
+    // A ray crosses 1 m of hedge or a little more: e^(−1/0.4) ≈ 8 % get through.
+    let share = through as f64 / (through + depths.len()) as f64;
+    assert!(
+        (0.03..0.15).contains(&share),
+        "{through} of {} through",
+        depths.len()
+    );
 }
