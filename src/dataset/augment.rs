@@ -27,6 +27,10 @@ pub struct Augmentation {
     /// Only the newest k sweeps kept, k uniform in 1..max_sweeps (the older channels zeroed, as
     /// the front end leaves sweeps it has not received).
     pub sweep_dropout: f64,
+    /// Only the newest sweep kept: a node's first frame, or a dataset of single snapshots (the
+    /// real development frames' bags hold one sweep each). `sweep_dropout` keeps one sweep in
+    /// only one of every `max_sweeps − 1` examples it thins.
+    pub single_sweep: f64,
     /// LiDAR voxels removed at random, at a rate uniform in `[0, cell_dropout_max_rate]`: a
     /// sensor with fewer beams, or darker paint.
     pub cell_dropout: f64,
@@ -43,6 +47,7 @@ impl Default for Augmentation {
             map_dropout: 0.0,
             lateral_flip: 0.0,
             sweep_dropout: 0.0,
+            single_sweep: 0.0,
             cell_dropout: 0.0,
             cell_dropout_max_rate: 0.5,
             fov_crop: 0.0,
@@ -59,6 +64,7 @@ impl Augmentation {
             ("map_dropout", self.map_dropout),
             ("lateral_flip", self.lateral_flip),
             ("sweep_dropout", self.sweep_dropout),
+            ("single_sweep", self.single_sweep),
             ("cell_dropout", self.cell_dropout),
             ("fov_crop", self.fov_crop),
         ] {
@@ -89,6 +95,7 @@ impl Augmentation {
             self.map_dropout,
             self.lateral_flip,
             self.sweep_dropout,
+            self.single_sweep,
             self.cell_dropout,
             self.fov_crop,
         ]
@@ -112,8 +119,14 @@ impl Augmentation {
                 bev[road * layout.cells()..(road + 2) * layout.cells()].fill(0.0);
             }
         }
-        if rng.random_bool(self.sweep_dropout) && config.max_sweeps > 1 {
-            let kept = rng.random_range(1..config.max_sweeps);
+        // Drawn only when asked for, so recipes without it keep their random streams.
+        let single = self.single_sweep > 0.0 && rng.random_bool(self.single_sweep);
+        if single || (rng.random_bool(self.sweep_dropout) && config.max_sweeps > 1) {
+            let kept = if single {
+                1
+            } else {
+                rng.random_range(1..config.max_sweeps)
+            };
             bev[kept * layout.z_bins * layout.cells()..layout.lidar_channels * layout.cells()]
                 .fill(0.0);
         }
@@ -260,10 +273,14 @@ mod tests {
 
     #[test]
     fn sweep_dropout_keeps_the_newest_sweep_and_the_map() {
-        let (mut bev, mut labels) = (ones(), vec![]);
-        let a = only(|a| a.sweep_dropout = 1.0);
-        apply_once(&a, &mut bev, &mut labels);
-        assert_eq!(channel_sums(&bev), [16.0, 16.0, 0.0, 0.0, 16.0, 16.0]);
+        for a in [
+            only(|a| a.sweep_dropout = 1.0),
+            only(|a| a.single_sweep = 1.0),
+        ] {
+            let (mut bev, mut labels) = (ones(), vec![]);
+            apply_once(&a, &mut bev, &mut labels);
+            assert_eq!(channel_sums(&bev), [16.0, 16.0, 0.0, 0.0, 16.0, 16.0]);
+        }
     }
 
     #[test]
