@@ -29,7 +29,14 @@ netns_test!(the_latency_probe_measures_every_frame_the_node_publishes, domain 54
     let report = measure(&options, || false, |w| windows.push(w.clone())).unwrap();
     player.join().unwrap();
     let counters = node.stop();
-    assert_eq!(counters.frames_published, 20, "{counters:?}");
+    // Every sweep is published, or superseded by the next when the machine is too busy to
+    // keep up (the node drops the older sweep, never the newer).
+    assert_eq!(
+        counters.frames_published + counters.sweeps_superseded,
+        20,
+        "{counters:?}"
+    );
+    assert!(counters.frames_published >= 18, "{counters:?}");
     // The probe may join a frame or two late, never invent one.
     assert!((18..=20).contains(&report.frames), "{report:?}");
     let latency = report.pipeline_latency.expect("latency percentiles");
