@@ -2,7 +2,8 @@
 # frames*): `itx train --init-weights weights/compact --params params/compact_stage10.param.yaml`,
 # the eighth stage's settings (augmentation, HDL-32E, peak rate 0.0001, warm-up over 50 steps,
 # cosine to 5 %, a fresh optimizer, 512 x 4 frames) on training worlds with roadside clutter and
-# see-through foliage and glass (`train.world`), 1200 steps.
+# see-through foliage and glass (`train.world`), 1200 steps. A tenth fewer false positives on
+# the KITTI frames, no more vehicles found at one per frame, 3 points of test-split AP lost.
 /**:
   ros__parameters:
     bev:

@@ -2,7 +2,8 @@
 # frames*): `itx train --init-weights weights/compact --params params/compact_stage11.param.yaml`,
 # the tenth stage (roadside clutter, see-through foliage and glass) with a quarter of the
 # examples cut to their newest sweep (`train.augment.single_sweep`), as the development
-# frames' bags and a node's first frame are, 1200 steps.
+# frames' bags and a node's first frame are, 1200 steps. Half the false positives on the KITTI
+# frames and fewer vehicles found with them; test-split AP@0.7 lost 6 points.
 /**:
   ros__parameters:
     bev:
