@@ -105,7 +105,7 @@ impl<'w> Scene<'w> {
                 owner: Owner::Static(part.kind),
                 reflectivity,
                 colour_rgb,
-                mean_free_path_m: part.mean_free_path_m,
+                mean_free_path_m: world.mean_free_path_m(part.kind),
             });
         }
         for (i, (f, spec)) in frames.iter().zip(specs).enumerate() {
@@ -331,19 +331,22 @@ pub fn vehicle_primitives(
     for (k, part) in parts.iter().enumerate() {
         match k {
             0..=3 => prims.push(primitive(part, 0.05, [28, 28, 30], None)),
-            5 if glass && world.see_through => {
-                let roof_m = 0.1f64.min(part.half_m.z);
-                let mut pane = *part;
-                pane.half_m.z -= roof_m / 2.0;
-                pane.centre.z -= roof_m / 2.0;
-                let mut roof = *part;
-                roof.half_m.z = roof_m / 2.0;
-                roof.centre.z = part.centre.z + part.half_m.z - roof_m / 2.0;
+            5 if glass => {
                 let tint = shade(spec.colour_rgb, 0.45);
-                prims.push(primitive(&pane, 0.08, tint, Some(GLASS_PATH_M)));
-                prims.push(primitive(&roof, spec.reflectivity, spec.colour_rgb, None));
+                if world.see_through {
+                    let roof_m = 0.1f64.min(part.half_m.z);
+                    let mut pane = *part;
+                    pane.half_m.z -= roof_m / 2.0;
+                    pane.centre.z -= roof_m / 2.0;
+                    let mut roof = *part;
+                    roof.half_m.z = roof_m / 2.0;
+                    roof.centre.z = part.centre.z + part.half_m.z - roof_m / 2.0;
+                    prims.push(primitive(&pane, 0.08, tint, Some(GLASS_PATH_M)));
+                    prims.push(primitive(&roof, spec.reflectivity, spec.colour_rgb, None));
+                } else {
+                    prims.push(primitive(part, 0.08, tint, None));
+                }
             }
-            5 if glass => prims.push(primitive(part, 0.08, shade(spec.colour_rgb, 0.45), None)),
             _ => prims.push(primitive(part, spec.reflectivity, spec.colour_rgb, None)),
         }
     }

@@ -34,9 +34,6 @@ pub struct StaticPart {
     pub shape: OrientedBox,
     /// Index of the object (building, tree …) it belongs to; colours vary per object.
     pub object: u32,
-    /// For parts rays can enter (foliage, fences): the mean distance a ray travels inside
-    /// before it returns [m] ([`super::Primitive::mean_free_path_m`]); `None` for solid ones.
-    pub mean_free_path_m: Option<f64>,
 }
 
 /// What the world holds beyond the roads, buildings, poles, trees and barriers every scenario
@@ -116,17 +113,19 @@ impl World {
         if config.roadside {
             world.place_roadside(&mut sub_rng(seed, Stream::World, 1));
         }
-        if config.see_through {
-            for part in &mut world.statics {
-                part.mean_free_path_m = match part.kind {
-                    StaticKind::Foliage => Some(FOLIAGE_PATH_M),
-                    StaticKind::Fence => Some(FENCE_PATH_M),
-                    _ => None,
-                };
-            }
-        }
         world.see_through = config.see_through;
         world
+    }
+
+    /// For a part rays can enter (foliage and fences, with [`WorldConfig::see_through`]): the
+    /// mean distance a ray travels inside before it returns [m]
+    /// ([`super::Primitive::mean_free_path_m`]); `None` for solid ones.
+    pub fn mean_free_path_m(&self, kind: StaticKind) -> Option<f64> {
+        match kind {
+            StaticKind::Foliage if self.see_through => Some(FOLIAGE_PATH_M),
+            StaticKind::Fence if self.see_through => Some(FENCE_PATH_M),
+            _ => None,
+        }
     }
 
     /// The roads of seed 0 on flat ground without clutter: a controlled backdrop for
@@ -209,7 +208,6 @@ impl World {
                             kind: StaticKind::Barrier,
                             shape,
                             object,
-                            mean_free_path_m: None,
                         });
                         s += 3.7;
                     }
@@ -225,7 +223,6 @@ impl World {
                             kind: StaticKind::Pole,
                             shape,
                             object,
-                            mean_free_path_m: None,
                         });
                         object += 1;
                     }
@@ -244,7 +241,6 @@ impl World {
                             kind: StaticKind::Trunk,
                             shape: trunk,
                             object,
-                            mean_free_path_m: None,
                         });
                         for yaw in [0.0, std::f64::consts::FRAC_PI_4] {
                             let size = Vector3::new(crown, crown, crown_h);
@@ -253,7 +249,6 @@ impl World {
                                 kind: StaticKind::Foliage,
                                 shape,
                                 object,
-                                mean_free_path_m: None,
                             });
                         }
                         object += 1;
@@ -285,7 +280,6 @@ impl World {
                                 kind: StaticKind::Building,
                                 shape,
                                 object,
-                                mean_free_path_m: None,
                             });
                             object += 1;
                         }
@@ -341,7 +335,6 @@ impl World {
                                     kind,
                                     shape,
                                     object,
-                                    mean_free_path_m: None,
                                 });
                             }
                         }
@@ -364,7 +357,6 @@ impl World {
                             kind: StaticKind::Foliage,
                             shape,
                             object,
-                            mean_free_path_m: None,
                         });
                         object += 1;
                     }
@@ -427,9 +419,13 @@ mod tests {
         // Rays enter foliage and fences only, and only when asked.
         for part in &world.statics {
             let porous = matches!(part.kind, StaticKind::Foliage | StaticKind::Fence);
-            assert_eq!(part.mean_free_path_m.is_some(), porous, "{:?}", part.kind);
+            let path = world.mean_free_path_m(part.kind);
+            assert_eq!(path.is_some(), porous, "{:?}", part.kind);
         }
-        assert!(plain.statics.iter().all(|p| p.mean_free_path_m.is_none()));
+        assert!(plain
+            .statics
+            .iter()
+            .all(|p| plain.mean_free_path_m(p.kind).is_none()));
         assert!(world.see_through && !plain.see_through);
     }
 }

@@ -5,8 +5,8 @@ use std::ops::RangeInclusive;
 use nalgebra::{Isometry3, Point3, Vector2, Vector3};
 
 use interaction_transformer::sim::{
-    vehicle_parts, LidarConfig, LidarModel, OrientedBox, Owner, Primitive, Scene, SimConfig,
-    Simulator, StaticKind, Surface, VehicleClass, World, WorldConfig,
+    vehicle_parts, LidarConfig, LidarModel, LidarPoint, OrientedBox, Owner, Primitive, Scene,
+    SimConfig, Simulator, StaticKind, Surface, VehicleClass, World, WorldConfig,
 };
 
 #[test]
@@ -126,7 +126,24 @@ fn vehicle(class: VehicleClass, size: [f64; 3], x: f64, y: f64, id: u32) -> Vec<
         .collect()
 }
 
-fn returns_on(world: &World, prims: Vec<Primitive>, id: u32) -> (usize, usize) {
+/// A building façade 2 m deep and 8 m high, `half_width_m` to each side, its front 14 m ahead.
+fn facade(half_width_m: f64) -> Primitive {
+    Primitive {
+        shape: OrientedBox {
+            centre: Vector3::new(15.0, 0.0, 4.0),
+            half_m: Vector3::new(1.0, half_width_m, 4.0),
+            yaw_rad: 0.0,
+        },
+        velocity: Vector2::zeros(),
+        owner: Owner::Static(StaticKind::Building),
+        reflectivity: 0.35,
+        colour_rgb: [150, 150, 150],
+        mean_free_path_m: None,
+    }
+}
+
+/// One sweep of the default LiDAR, 1.84 m above the origin, over `prims` in `world`.
+fn scan(world: &World, prims: Vec<Primitive>) -> Vec<LidarPoint> {
     let scene = Scene::from_primitives(
         &world.terrain,
         &world.surface,
@@ -135,10 +152,13 @@ fn returns_on(world: &World, prims: Vec<Primitive>, id: u32) -> (usize, usize) {
         90.0,
         0.1,
     );
-    let lidar = LidarConfig::default();
     let pose = Isometry3::translation(0.0, 0.0, 1.84);
     let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(1);
-    let points = lidar.scan(&scene, |_| pose, &mut rng);
+    LidarConfig::default().scan(&scene, |_| pose, &mut rng)
+}
+
+fn returns_on(world: &World, prims: Vec<Primitive>, id: u32) -> (usize, usize) {
+    let points = scan(world, prims);
     (
         points
             .iter()
@@ -166,20 +186,8 @@ fn vehicles_hidden_behind_a_bus_or_a_wall_get_no_returns() {
         "the bus itself is hit"
     );
     // Behind a building façade.
-    let wall = Primitive {
-        shape: OrientedBox {
-            centre: Vector3::new(15.0, 0.0, 4.0),
-            half_m: Vector3::new(1.0, 10.0, 4.0),
-            yaw_rad: 0.0,
-        },
-        velocity: Vector2::zeros(),
-        owner: Owner::Static(StaticKind::Building),
-        reflectivity: 0.35,
-        colour_rgb: [150, 150, 150],
-        mean_free_path_m: None,
-    };
     let mut prims = car(25.0, 2.0);
-    prims.push(wall);
+    prims.push(facade(10.0));
     assert_eq!(
         returns_on(&world, prims, 2).0,
         0,
@@ -245,32 +253,8 @@ fn rays_enter_foliage_and_return_from_inside_or_pass_through() {
         colour_rgb: [60, 100, 50],
         mean_free_path_m,
     };
-    let facade = Primitive {
-        shape: OrientedBox {
-            centre: Vector3::new(15.0, 0.0, 4.0),
-            half_m: Vector3::new(1.0, 20.0, 4.0),
-            yaw_rad: 0.0,
-        },
-        velocity: Vector2::zeros(),
-        owner: Owner::Static(StaticKind::Building),
-        reflectivity: 0.35,
-        colour_rgb: [150, 150, 150],
-        mean_free_path_m: None,
-    };
-    let scan = |hedge: Primitive| {
-        let scene = Scene::from_primitives(
-            &world.terrain,
-            &world.surface,
-            vec![hedge, facade],
-            Vector2::zeros(),
-            90.0,
-            0.1,
-        );
-        let pose = Isometry3::translation(0.0, 0.0, 1.84);
-        let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(1);
-        LidarConfig::default().scan(&scene, |_| pose, &mut rng)
-    };
-    let on = |points: &[interaction_transformer::sim::LidarPoint], kind| {
+    let scan_behind = |hedge: Primitive| scan(&world, vec![hedge, facade(20.0)]);
+    let on = |points: &[LidarPoint], kind| {
         points
             .iter()
             .filter(|p| {
@@ -281,14 +265,14 @@ fn rays_enter_foliage_and_return_from_inside_or_pass_through() {
     };
     // Solid, the hedge hides the façade's foot: a ray that meets the façade below 1.39 m
     // (z < −0.45 m in `lidar`) within 5 m of the axis crossed the hedge (1.5 m high) first.
-    let solid = scan(hedge(None));
+    let solid = scan_behind(hedge(None));
     assert!(!on(&solid, StaticKind::Foliage).is_empty());
     assert!(on(&solid, StaticKind::Building).is_empty());
     // Rays enter it: returns spread through its depth, and some reach the façade.
-    let porous = scan(hedge(Some(0.4)));
+    let porous = scan_behind(hedge(Some(0.4)));
     assert_eq!(
         porous,
-        scan(hedge(Some(0.4))),
+        scan_behind(hedge(Some(0.4))),
         "the same scene casts the same points"
     );
     let depths = on(&porous, StaticKind::Foliage);
