@@ -21,7 +21,10 @@ fuzz_target!(|data: &[u8]| {
         ..Lanelet2Options::default()
     };
     if let Ok((raster, summary)) = MapRaster::from_lanelet2(text, &options) {
-        assert!(summary.lanelets + summary.areas > 0, "a raster has something drivable");
+        assert!(
+            summary.lanelets + summary.areas > 0,
+            "a raster has something drivable"
+        );
         let [x, y] = summary.min_m;
         check::rasterize(&raster, &Isometry3::translation(x, y, 0.0));
     }

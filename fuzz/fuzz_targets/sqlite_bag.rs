@@ -71,21 +71,19 @@ fn write(bag: &Bag, path: &std::path::Path) -> rusqlite::Result<()> {
     conn.execute_batch(topics_table)?;
     let columns = topics_table.matches(" NOT NULL").count() + 1;
     let placeholders = vec!["?"; columns].join(", ");
+    // Each statement is compiled once: compiling SQL per row was most of an input's time.
+    let mut insert_topic = conn.prepare(&format!("INSERT INTO topics VALUES ({placeholders})"))?;
     for row in &bag.topics {
-        let _ = conn.execute(
-            &format!("INSERT INTO topics VALUES ({placeholders})"),
-            params_from_iter(&row[..columns]),
-        );
+        let _ = insert_topic.execute(params_from_iter(&row[..columns]));
     }
     if !bag.without_messages {
         conn.execute_batch(MESSAGES_TABLE)?;
+        let mut insert_message = conn.prepare("INSERT INTO messages VALUES (?, ?, ?, ?)")?;
         for row in &bag.messages {
-            let _ = conn.execute(
-                "INSERT INTO messages VALUES (?, ?, ?, ?)",
-                params_from_iter(row),
-            );
+            let _ = insert_message.execute(params_from_iter(row));
         }
     }
+    drop(insert_topic);
     conn.execute_batch("COMMIT;")
 }
 

@@ -1,8 +1,8 @@
 //! Writes the seed corpora, `fuzz/corpus/<target>/seed-*`, from what the repository ships: the
-//! first messages of every topic of the bundled bags (CDR as recorded, the compressed images'
-//! streams, small bags rewritten from them), the bags' `metadata.yaml`, the parameter files
-//! and the committed model config. Seeds are rewritten under the same names on every run, so
-//! what the fuzzer adds to a corpus stays.
+//! first messages of every topic of the bundled bags (CDR as recorded, with sweeps, maps and
+//! pictures made small; the compressed images' streams; small bags rewritten from them), the
+//! bags' `metadata.yaml`, the parameter files and the committed model config. Seeds are
+//! rewritten under the same names on every run, so what the fuzzer adds to a corpus stays.
 //!
 //! Usage: `seeds REPO_ROOT` (default: the parent of this package).
 
@@ -26,10 +26,10 @@ const PER_TOPIC: usize = 2;
 const REAL_POINTS: u32 = 1024;
 /// Points kept of every other sweep: a real layout in a few KiB.
 const THIN_POINTS: u32 = 64;
+/// Pixels kept along the longer side of a camera picture.
+const IMAGE_SIDE_PX: u32 = 64;
 /// Cells kept along each side of a map.
 const MAP_CELLS: usize = 32;
-/// Bytes kept of a real MCAP file for the seed of a bag cut short.
-const CUT_MCAP_BYTES: usize = 64 << 10;
 /// Bytes kept of the committed weights (the whole file is 2 MB; its start is the header).
 const WEIGHTS_PREFIX_BYTES: usize = 4 << 10;
 
@@ -131,6 +131,36 @@ fn first_messages(bag: &Path) -> Result<Vec<BagMessage>> {
     Ok(kept)
 }
 
+/// `message` made small, so that no seed slows a target down to its own pace: sweeps cut to
+/// `cloud_points`, maps cropped, pictures shrunk; other messages as recorded.
+fn small(message: &BagMessage, cloud_points: u32) -> Result<Vec<u8>> {
+    let type_name = &*message.type_name;
+    if type_name == PointCloud2::TYPE_NAME {
+        thinned(&message.data, cloud_points)
+    } else if type_name == GridMap::TYPE_NAME {
+        cropped(&message.data)
+    } else if type_name == CompressedImage::TYPE_NAME {
+        shrunk(&message.data)
+    } else {
+        Ok(message.data.clone())
+    }
+}
+
+/// A compressed picture scaled down to at most [`IMAGE_SIDE_PX`] a side and re-encoded in its
+/// own format (a full camera frame takes tens of milliseconds to decode in the instrumented
+/// build; the decoders' code paths do not depend on the size).
+fn shrunk(image: &[u8]) -> Result<Vec<u8>> {
+    let mut msg: CompressedImage = cdr::decode(image)?;
+    let format = image::guess_format(&msg.data)?;
+    let picture = image::load_from_memory_with_format(&msg.data, format)?;
+    let mut stream = std::io::Cursor::new(vec![]);
+    picture
+        .thumbnail(IMAGE_SIDE_PX, IMAGE_SIDE_PX)
+        .write_to(&mut stream, format)?;
+    msg.data = stream.into_inner();
+    Ok(cdr::encode(&msg)?)
+}
+
 /// A sweep cut to its first `points` points, as one row: the same fields and encoding.
 fn thinned(cloud: &[u8], points: u32) -> Result<Vec<u8>> {
     let mut msg: PointCloud2 = cdr::decode(cloud)?;
@@ -176,21 +206,15 @@ fn seed_messages(corpus: &Corpus, b: usize, messages: &[BagMessage]) -> Result<(
         let Some(selector) = INPUT_TYPES.iter().position(|t| t == &type_name) else {
             continue;
         };
-        let data = if type_name == PointCloud2::TYPE_NAME {
-            let real = b == 0 && m == first_cloud(messages);
-            thinned(&message.data, if real { REAL_POINTS } else { THIN_POINTS })?
-        } else if type_name == GridMap::TYPE_NAME {
-            cropped(&message.data)?
-        } else {
-            message.data.clone()
-        };
+        let real = b == 0 && m == first_cloud(messages);
+        let data = small(message, if real { REAL_POINTS } else { THIN_POINTS })?;
         corpus.write(
             "cdr_messages",
             &name,
             &[&[selector as u8][..], &data[..]].concat(),
         )?;
         if type_name == CompressedImage::TYPE_NAME {
-            let image: CompressedImage = message.decode()?;
+            let image: CompressedImage = cdr::decode(&data)?;
             let format = COMPRESSED_FORMATS
                 .iter()
                 .position(|f| *f == image.format)
@@ -217,19 +241,13 @@ fn first_cloud(messages: &[BagMessage]) -> usize {
 }
 
 /// The MCAP and metadata seeds of bag number `b`: a small bag rewritten from its messages
-/// (sweeps thinned, maps cropped), the start of the real file, and both `metadata.yaml`s.
+/// (messages made small), its first half (a bag cut short), and both `metadata.yaml`s.
 fn seed_bags(corpus: &Corpus, b: usize, bag: &Path, messages: &[BagMessage]) -> Result<()> {
     let dir = std::env::temp_dir().join(format!("itx-fuzz-seeds-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let mut writer = BagWriter::create(&dir)?;
     for message in messages {
-        let data = if &*message.type_name == PointCloud2::TYPE_NAME {
-            thinned(&message.data, THIN_POINTS)?
-        } else if &*message.type_name == GridMap::TYPE_NAME {
-            cropped(&message.data)?
-        } else {
-            message.data.clone()
-        };
+        let data = small(message, THIN_POINTS)?;
         writer.write_raw(
             &message.topic,
             &message.type_name,
@@ -238,11 +256,12 @@ fn seed_bags(corpus: &Corpus, b: usize, bag: &Path, messages: &[BagMessage]) -> 
         )?;
     }
     let written = writer.finish()?;
-    let small = BagReader::open(&written)?.info().files[0].0.clone();
+    let mcap = std::fs::read(&BagReader::open(&written)?.info().files[0].0)?;
+    corpus.write("mcap_bag", &format!("seed-{b}-small"), &mcap)?;
     corpus.write(
         "mcap_bag",
-        &format!("seed-{b}-small"),
-        &std::fs::read(small)?,
+        &format!("seed-{b}-cut"),
+        &mcap[..mcap.len() / 2],
     )?;
     corpus.write(
         "bag_metadata",
@@ -255,15 +274,5 @@ fn seed_bags(corpus: &Corpus, b: usize, bag: &Path, messages: &[BagMessage]) -> 
         &format!("seed-{b}"),
         &std::fs::read(bag.join("metadata.yaml"))?,
     )?;
-    for file in sorted_entries(bag)? {
-        if file.extension().is_some_and(|e| e == "mcap") {
-            let mcap = std::fs::read(&file)?;
-            corpus.write(
-                "mcap_bag",
-                &format!("seed-{b}-cut"),
-                &mcap[..mcap.len().min(CUT_MCAP_BYTES)],
-            )?;
-        }
-    }
     Ok(())
 }

@@ -47,12 +47,13 @@ pub const COMPRESSED_FORMATS: [&str; 8] = [
 ];
 
 /// Image bounds for fuzzing: the production defaults allow 8192² px, which would make every
-/// header that claims a big picture a slow input without finding more.
+/// header that claims a big picture a slow input without finding more (the seeds are 64 px a
+/// side; a limit is the same code at any value).
 pub const IMAGE_LIMITS: ImageLimits = ImageLimits {
-    max_width_px: 2048,
-    max_height_px: 2048,
-    max_data_bytes: 16 << 20,
-    max_decoder_alloc_bytes: 64 << 20,
+    max_width_px: 512,
+    max_height_px: 512,
+    max_data_bytes: 4 << 20,
+    max_decoder_alloc_bytes: 8 << 20,
 };
 
 /// Decodes CDR `bytes` as `type_name` (one of [`INPUT_TYPES`]; others are ignored) and hands
