@@ -10,6 +10,7 @@ use interaction_transformer::ros::msgs::autoware_internal_debug_msgs::Float64Sta
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::diagnostic_msgs::DiagnosticArray;
 use interaction_transformer::ros::msgs::grid_map_msgs::GridMap;
+use interaction_transformer::ros::msgs::nav_msgs::{MapMetaData, OccupancyGrid};
 use interaction_transformer::ros::msgs::sensor_msgs::{Image, PointCloud2};
 use interaction_transformer::ros::msgs::std_msgs::Header;
 use interaction_transformer::ros::msgs::tf2_msgs::TFMessage;
@@ -326,4 +327,63 @@ netns_test!(a_sample_over_the_size_limit_is_dropped_before_it_is_reassembled, do
     assert_eq!(published.len(), 1, "{counters:?}");
     assert_eq!(published[0].stamp, Time::from_nanos(T0_NS + 100 * MS));
     assert_eq!(counters.frontend.sweeps_received, 1, "{counters:?}");
+});
+
+/// This process's resident memory [MiB] (the node runs on a thread of it), after the allocator
+/// has handed back what is free, so that the figure is the memory still in use.
+fn resident_mib() -> f64 {
+    extern "C" {
+        /// glibc: returns free heap memory to the system.
+        fn malloc_trim(pad: usize) -> i32;
+    }
+    // SAFETY: malloc_trim takes no pointers and may be called at any time.
+    unsafe { malloc_trim(0) };
+    let status = std::fs::read_to_string("/proc/self/status").unwrap();
+    let kib: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .expect("VmRSS in /proc/self/status");
+    kib / 1024.0
+}
+
+netns_test!(maps_replaced_by_newer_ones_are_not_kept_in_memory, domain 59, {
+    // RustDDS kept 64 samples of every topic whatever its keep-last depth (vendor/PATCHES.md):
+    // the 47 maps of 4 MiB below stayed in memory, 190 MiB, behind a keep-last-1 subscription.
+    const SIDE: u32 = 2048;
+    let node = RunningNode::start(&[
+        "-r",
+        "~/input/map/road:=/map/road",
+        "-p",
+        "map.occupancy_grids:=true",
+    ]);
+    let mut probe = Probe::new("map_flood");
+    let road = probe.publisher::<OccupancyGrid>("/map/road", latched_qos(1));
+    let grid = |k: i64| OccupancyGrid {
+        header: header(T0_NS + k * 100 * MS, "map"),
+        info: MapMetaData {
+            resolution: 0.5,
+            width: SIDE,
+            height: SIDE,
+            ..MapMetaData::default()
+        },
+        data: vec![(k % 100) as i8; (SIDE * SIDE) as usize],
+    };
+    std::thread::sleep(Duration::from_secs(2));
+    road.publish(grid(0)).unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    let before_mib = resident_mib();
+    for k in 1..48 {
+        road.publish(grid(k)).unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The publisher keeps its samples until its history is cleaned, every 6 s.
+    std::thread::sleep(Duration::from_secs(8));
+    let grown_mib = resident_mib() - before_mib;
+    let counters = node.stop();
+    assert_eq!(counters.frontend.map_errors, 0, "{counters:?}");
+    assert!(
+        grown_mib < 64.0,
+        "memory grew {grown_mib:.0} MiB while 47 maps of 4 MiB replaced each other"
+    );
 });
