@@ -13,6 +13,7 @@
 //! counter is on `/diagnostics`.
 
 mod diagnostics;
+mod heap;
 mod inbox;
 mod inputs;
 mod params;
@@ -222,6 +223,7 @@ pub fn run_node_with(
         let spinner = tokio::spawn(spinner.spin());
         let mut inputs = subscriptions.stream();
         let mut stop_poll = tokio::time::interval(STOP_POLL_PERIOD);
+        let mut heap_trim = tokio::time::interval(heap::TRIM_PERIOD);
         let mut undecodable_log =
             RateLimit::new(Duration::from_secs_f64(settings.node.warn_period_s));
         while !stop() {
@@ -250,6 +252,7 @@ pub fn run_node_with(
                     // error and a supervisor (`respawn` in the launch file) restarts it.
                     None => break,
                 },
+                _ = heap_trim.tick() => heap::release_free_memory(),
                 _ = stop_poll.tick() => sweep_watch.check(|| {
                     context
                         .discovered_topics()

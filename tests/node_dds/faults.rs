@@ -1,5 +1,6 @@
 //! Bad input over DDS: the node keeps publishing, and its counters say what happened.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -332,12 +333,8 @@ netns_test!(a_sample_over_the_size_limit_is_dropped_before_it_is_reassembled, do
 /// This process's resident memory [MiB] (the node runs on a thread of it), after the allocator
 /// has handed back what is free, so that the figure is the memory still in use.
 fn resident_mib() -> f64 {
-    extern "C" {
-        /// glibc: returns free heap memory to the system.
-        fn malloc_trim(pad: usize) -> i32;
-    }
     // SAFETY: malloc_trim takes no pointers and may be called at any time.
-    unsafe { malloc_trim(0) };
+    unsafe { libc::malloc_trim(0) };
     let status = std::fs::read_to_string("/proc/self/status").unwrap();
     let kib: f64 = status
         .lines()
@@ -385,5 +382,39 @@ netns_test!(maps_replaced_by_newer_ones_are_not_kept_in_memory, domain 59, {
     assert!(
         grown_mib < 64.0,
         "memory grew {grown_mib:.0} MiB while 47 maps of 4 MiB replaced each other"
+    );
+});
+
+/// Sends `signal` to every thread of this process.
+fn signal_every_thread(signal: i32) {
+    for task in std::fs::read_dir("/proc/self/task").unwrap() {
+        let tid: i32 = task.unwrap().file_name().to_str().unwrap().parse().unwrap();
+        // SAFETY: tgkill takes no pointers; a thread that has exited since gets ESRCH.
+        unsafe { libc::syscall(libc::SYS_tgkill, std::process::id() as i32, tid, signal) };
+    }
+}
+
+netns_test!(a_signal_on_the_dds_threads_does_not_stop_them, domain 60, {
+    // A handled signal interrupts the wait of whichever thread it lands on. RustDDS's event
+    // loops ended on an interrupted wait (vendor/PATCHES.md): after a debugger, a profiler or
+    // any handled signal touched them, the node received and sent nothing, and said nothing.
+    let node = RunningNode::start(&["-p", "node.diagnostics_period_s:=0.2"]);
+    let mut probe = Probe::new("signal_probe");
+    let diagnostics = probe.subscribe::<DiagnosticArray>("/diagnostics", reliable_qos(10));
+    assert!(!diagnostics.wait_for(Duration::from_secs(10), |r| !r.is_empty()).is_empty());
+    let handled = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGUSR2, Arc::clone(&handled)).unwrap();
+    for _ in 0..3 {
+        signal_every_thread(signal_hook::consts::SIGUSR2);
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(handled.load(Ordering::SeqCst));
+    let before = diagnostics.snapshot().len();
+    let after = diagnostics.wait_for(Duration::from_secs(5), |r| r.len() >= before + 5);
+    node.stop();
+    assert!(
+        after.len() >= before + 5,
+        "{} reports in the 5 s after the signals",
+        after.len() - before
     );
 });
