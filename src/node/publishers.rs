@@ -18,18 +18,44 @@ use crate::ros::msgs::visualization_msgs::MarkerArray;
 use crate::ros::msgs::RosMessage;
 
 struct ModelPublishers {
-    actors: Publisher<PredictedActors>,
-    objects: Publisher<PredictedObjects>,
-    tracked_objects: Publisher<TrackedObjects>,
-    markers: Publisher<MarkerArray>,
+    actors: ModelOutput<PredictedActors>,
+    objects: ModelOutput<PredictedObjects>,
+    tracked_objects: ModelOutput<TrackedObjects>,
+    markers: ModelOutput<MarkerArray>,
 }
 
 impl ModelPublishers {
     fn subscription_count(&self, node: &Node) -> usize {
-        self.actors.get_subscription_count(node)
-            + self.objects.get_subscription_count(node)
-            + self.tracked_objects.get_subscription_count(node)
-            + self.markers.get_subscription_count(node)
+        self.actors.matched_subscriptions(node)
+            + self.objects.matched_subscriptions(node)
+            + self.tracked_objects.matched_subscriptions(node)
+            + self.markers.matched_subscriptions(node)
+    }
+}
+
+/// A model output's publisher and the fully qualified topic it publishes on.
+struct ModelOutput<T: RosMessage> {
+    publisher: Publisher<T>,
+    topic: String,
+}
+
+impl<T: RosMessage> ModelOutput<T> {
+    fn advertise(node: &mut Node, args: &NodeArgs, name: &str) -> Result<Self, DdsError> {
+        let topic = resolve(args, name)?;
+        let publisher = advertise_on(node, &topic, topics::reliable_qos(1))?;
+        Ok(Self { publisher, topic })
+    }
+
+    /// Subscriptions matched to the publisher. ros2-client logs an error for every count
+    /// asked of a publisher that no reader has matched yet, which an output nobody subscribes
+    /// to would do on every sweep; a topic without any discovered reader is answered without
+    /// asking.
+    fn matched_subscriptions(&self, node: &Node) -> usize {
+        if node.subscription_count(&self.topic) == 0 {
+            0
+        } else {
+            self.publisher.get_subscription_count(node)
+        }
     }
 }
 
@@ -47,10 +73,21 @@ fn advertise<T: RosMessage>(
     name: &str,
     qos: QosProfile,
 ) -> Result<Publisher<T>, DdsError> {
-    let fqn = args
-        .resolve(name)
-        .map_err(|e| DdsError::create(format!("publisher `{name}`"), e))?;
-    let topic = create_topic(node, &fqn, T::TYPE_NAME, &qos)?;
+    advertise_on(node, &resolve(args, name)?, qos)
+}
+
+fn resolve(args: &NodeArgs, name: &str) -> Result<String, DdsError> {
+    args.resolve(name)
+        .map_err(|e| DdsError::create(format!("publisher `{name}`"), e))
+}
+
+/// A publisher on the fully qualified topic `fqn`.
+fn advertise_on<T: RosMessage>(
+    node: &mut Node,
+    fqn: &str,
+    qos: QosProfile,
+) -> Result<Publisher<T>, DdsError> {
+    let topic = create_topic(node, fqn, T::TYPE_NAME, &qos)?;
     node.create_publisher::<T>(&topic, Some(qos))
         .map_err(|e| DdsError::create(format!("publisher on `{fqn}`"), e))
 }
@@ -72,15 +109,10 @@ impl Publishers {
     pub fn create(node: &mut Node, args: &NodeArgs, with_model: bool) -> Result<Self, DdsError> {
         let model = if with_model {
             Some(ModelPublishers {
-                actors: advertise(node, args, topics::ACTORS, topics::reliable_qos(1))?,
-                objects: advertise(node, args, topics::OBJECTS, topics::reliable_qos(1))?,
-                tracked_objects: advertise(
-                    node,
-                    args,
-                    topics::TRACKED_OBJECTS,
-                    topics::reliable_qos(1),
-                )?,
-                markers: advertise(node, args, topics::MARKERS, topics::reliable_qos(1))?,
+                actors: ModelOutput::advertise(node, args, topics::ACTORS)?,
+                objects: ModelOutput::advertise(node, args, topics::OBJECTS)?,
+                tracked_objects: ModelOutput::advertise(node, args, topics::TRACKED_OBJECTS)?,
+                markers: ModelOutput::advertise(node, args, topics::MARKERS)?,
             })
         } else {
             None
@@ -128,18 +160,22 @@ impl Publishers {
         if let (Some(model), Some(outputs)) = (&self.model, frame.predictions) {
             model
                 .actors
+                .publisher
                 .publish(outputs.actors)
                 .map_err(|e| e.to_string())?;
             model
                 .objects
+                .publisher
                 .publish(outputs.objects)
                 .map_err(|e| e.to_string())?;
             model
                 .tracked_objects
+                .publisher
                 .publish(outputs.tracked_objects)
                 .map_err(|e| e.to_string())?;
             model
                 .markers
+                .publisher
                 .publish(outputs.markers)
                 .map_err(|e| e.to_string())?;
         }

@@ -2,6 +2,8 @@
 //! subscriber to the objects alone makes the node infer, and every `PredictedObjects` is the
 //! Autoware form of the `PredictedActors` published with it.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 use crate::support::tiny::tiny_perception;
@@ -21,6 +23,9 @@ use interaction_transformer::ros::msgs::interaction_transformer_msgs::PredictedA
 use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 use interaction_transformer::ros::msgs::tf2_msgs::TFMessage;
 use interaction_transformer::train::{self, RunOptions, TrainConfig, TrainParams};
+
+use tracing_subscriber::layer::{Context, SubscriberExt};
+use tracing_subscriber::util::SubscriberInitExt;
 
 use crate::fixtures::{base_from_lidar, cloud, map_from_base, tf, Probe, RunningNode};
 use crate::netns::netns_test;
@@ -55,7 +60,25 @@ fn tiny_config() -> TrainConfig {
     TrainConfig::new(model, perception, train)
 }
 
+/// Counts the error events logged in this process.
+struct ErrorCount(Arc<AtomicUsize>);
+
+impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for ErrorCount {
+    fn on_event(&self, event: &tracing::Event<'_>, _: Context<'_, S>) {
+        if *event.metadata().level() == tracing::Level::ERROR {
+            self.0.fetch_add(1, Ordering::SeqCst);
+        }
+    }
+}
+
 netns_test!(objects_are_the_actors_for_autoware_frame_by_frame, domain 45, {
+    // Outputs nobody subscribes to log nothing: ros2-client logs an error for each count of
+    // subscribers asked of a publisher no reader ever matched, three per sweep here before.
+    let errors = Arc::new(AtomicUsize::new(0));
+    // `init` also routes the `log` records of ros2-client and RustDDS to the layer.
+    tracing_subscriber::registry()
+        .with(ErrorCount(Arc::clone(&errors)))
+        .init();
     let weights = tempfile::tempdir().unwrap();
     let (config, flex) = (tiny_config(), Device::flex());
     let summary = train::run(&config, &flex, weights.path(), RunOptions::default())
@@ -96,10 +119,12 @@ netns_test!(objects_are_the_actors_for_autoware_frame_by_frame, domain 45, {
     (3..=5).for_each(send);
     let got_actors = actors.wait_for(Duration::from_secs(10), |a| a.len() >= 3);
     let got_objects = objects.wait_for(Duration::from_secs(5), |o| o.len() >= 5);
+    let logged_errors = errors.load(Ordering::SeqCst);
     let counters = node.stop();
     assert_eq!(counters.predictions, 5, "{counters:?}");
     assert_eq!(counters.predictions_skipped_unsubscribed, 0, "{counters:?}");
     assert_eq!(counters.prediction_errors, 0, "{counters:?}");
+    assert_eq!(logged_errors, 0, "errors were logged");
     assert_eq!(got_actors.len(), 3, "{counters:?}");
     assert_eq!(got_objects.len(), 5, "{counters:?}");
 
