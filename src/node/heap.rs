@@ -3,7 +3,7 @@
 //! glibc's allocator keeps what is freed inside its heaps mapped, in every thread's arena. A
 //! frame allocates and frees tens of MiB (tensors, sweeps, maps, pictures) on several threads,
 //! so the node's resident size climbs in steps to each arena's high-water mark and stays
-//! there: in the soak run 45 of its 143 MiB after 15 minutes were free memory
+//! there: in the soak run 45 of its 143 MiB after 17 minutes were free memory
 //! (`docs/reliability.md`), and a user watching the node's memory cannot tell that from a
 //! leak. Trimming every few seconds returns those pages; a page used again costs one fault.
 
