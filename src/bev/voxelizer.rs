@@ -131,7 +131,10 @@ impl VoxelizerConfig {
                 "a finite value in m",
             );
         }
-        let elements = self.channels().checked_mul(g.rows() * g.cols());
+        let elements = g
+            .rows()
+            .checked_mul(g.cols())
+            .and_then(|cells| self.channels().checked_mul(cells));
         if elements.is_none_or(|n| n > MAX_ELEMENTS) {
             return bad(
                 "grid.resolution_m",
@@ -588,6 +591,11 @@ pub(crate) mod tests {
             Voxelizer::new(c).is_err(),
             "absurd grids are refused before allocating"
         );
+        // A fuzzer finding (`ros_params`): rows × cols overflowed before the limit was checked.
+        let mut c = small_config();
+        c.grid.x_min_m = -3.77e18;
+        c.grid.y_min_m = -3.77e18;
+        assert_eq!(Voxelizer::new(c).unwrap_err().key, "grid.resolution_m");
     }
 
     #[test]
