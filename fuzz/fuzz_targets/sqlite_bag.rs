@@ -83,7 +83,6 @@ fn write(bag: &Bag, path: &std::path::Path) -> rusqlite::Result<()> {
             let _ = insert_message.execute(params_from_iter(row));
         }
     }
-    drop(insert_topic);
     conn.execute_batch("COMMIT;")
 }
 

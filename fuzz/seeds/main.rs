@@ -200,14 +200,19 @@ fn cropped(map: &[u8]) -> Result<Vec<u8>> {
 /// The CDR, camera and map seeds of bag number `b`. The first sweep of the first bag is kept
 /// at [`REAL_POINTS`], every other one thinned to [`THIN_POINTS`]; maps are cropped.
 fn seed_messages(corpus: &Corpus, b: usize, messages: &[BagMessage]) -> Result<()> {
+    let real_cloud = (b == 0).then(|| first_cloud(messages));
     for (m, message) in messages.iter().enumerate() {
         let name = format!("seed-{b}-{m}");
         let type_name = &*message.type_name;
         let Some(selector) = INPUT_TYPES.iter().position(|t| t == &type_name) else {
             continue;
         };
-        let real = b == 0 && m == first_cloud(messages);
-        let data = small(message, if real { REAL_POINTS } else { THIN_POINTS })?;
+        let points = if real_cloud == Some(m) {
+            REAL_POINTS
+        } else {
+            THIN_POINTS
+        };
+        let data = small(message, points)?;
         corpus.write(
             "cdr_messages",
             &name,

@@ -25,11 +25,12 @@ struct ModelPublishers {
 }
 
 impl ModelPublishers {
-    fn subscription_count(&self, node: &Node) -> usize {
-        self.actors.matched_subscriptions(node)
-            + self.objects.matched_subscriptions(node)
-            + self.tracked_objects.matched_subscriptions(node)
-            + self.markers.matched_subscriptions(node)
+    /// Whether any output has a matched subscriber; asked per sweep, so it stops at the first.
+    fn any_subscribed(&self, node: &Node) -> bool {
+        self.actors.is_subscribed(node)
+            || self.objects.is_subscribed(node)
+            || self.tracked_objects.is_subscribed(node)
+            || self.markers.is_subscribed(node)
     }
 }
 
@@ -46,16 +47,12 @@ impl<T: RosMessage> ModelOutput<T> {
         Ok(Self { publisher, topic })
     }
 
-    /// Subscriptions matched to the publisher. ros2-client logs an error for every count
-    /// asked of a publisher that no reader has matched yet, which an output nobody subscribes
-    /// to would do on every sweep; a topic without any discovered reader is answered without
-    /// asking.
-    fn matched_subscriptions(&self, node: &Node) -> usize {
-        if node.subscription_count(&self.topic) == 0 {
-            0
-        } else {
-            self.publisher.get_subscription_count(node)
-        }
+    /// Whether a subscription is matched to the publisher. ros2-client logs an error for every
+    /// count asked of a publisher that no reader has matched yet, which an output nobody
+    /// subscribes to would do on every sweep; a topic without any discovered reader is
+    /// answered without asking.
+    fn is_subscribed(&self, node: &Node) -> bool {
+        node.subscription_count(&self.topic) > 0 && self.publisher.get_subscription_count(node) > 0
     }
 }
 
@@ -137,9 +134,7 @@ impl Publishers {
 
     /// Whether any model output has a matched subscriber (inference is skipped otherwise).
     pub fn model_outputs_subscribed(&self, node: &Node) -> bool {
-        self.model
-            .as_ref()
-            .is_some_and(|m| m.subscription_count(node) > 0)
+        self.model.as_ref().is_some_and(|m| m.any_subscribed(node))
     }
 
     /// Publishes one output; a failed write is logged (the next frame tries again).
