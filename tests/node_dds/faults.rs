@@ -243,12 +243,13 @@ netns_test!(a_camera_flood_while_the_model_stalls_keeps_static_tf_and_the_map, d
         stall: Duration::from_secs(5),
         map_used: Arc::clone(&map_used),
     };
-    // A queue of 16 updates: the flood below is ten times that.
+    // A queue of 128 updates: room for the burst of 100 TF messages below (dropped first,
+    // being unlatched), not for the flood of 200 images after it.
     let args = [
         "-p",
         "node.cameras:=[front]",
         "-p",
-        "node.input_queue_depth:=16",
+        "node.input_queue_depth:=128",
         "-r",
         "~/input/map:=/map",
     ];
@@ -269,13 +270,13 @@ netns_test!(a_camera_flood_while_the_model_stalls_keeps_static_tf_and_the_map, d
     // A sweep already in base_link (no static TF needed) starts the 5 s stall.
     sweeps.publish(cloud(T0_NS + 100 * MS, "base_link", 100)).unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    // While the worker is stalled: the latched inputs, then 160 images.
+    // While the worker is stalled: the latched inputs, then 200 images.
     tf_static.publish(tf("base_link", "lidar", T0_NS, &base_from_lidar())).unwrap();
     let bag = BagReader::open(crate::support::synthetic_bag().to_str().unwrap()).unwrap();
     let first_map = bag.messages(Some(&["/map"])).next().unwrap().unwrap();
     map.publish(first_map.decode().unwrap()).unwrap();
     std::thread::sleep(Duration::from_millis(100));
-    for k in 0..160 {
+    for k in 0..200 {
         let image = Image {
             header: header(T0_NS + k * 20 * MS, "front_optical"),
             height: 48,
@@ -300,7 +301,8 @@ netns_test!(a_camera_flood_while_the_model_stalls_keeps_static_tf_and_the_map, d
     assert_eq!(answered.len(), 4, "{calls:?} {counters:?}");
     assert_eq!(calls, [false, true, true, true], "{counters:?}");
     assert_eq!(counters.frontend.sweeps_without_transform, 0, "{counters:?}");
-    assert!(counters.inputs_superseded >= 100, "the flood kept only newest images: {counters:?}");
+    assert!(counters.inputs_superseded >= 150, "the flood kept only newest images: {counters:?}");
+    assert_eq!(counters.input_queue_overflows, 0, "superseded, never overflowed: {counters:?}");
 });
 
 netns_test!(a_sample_over_the_size_limit_is_dropped_before_it_is_reassembled, domain 56, {
