@@ -4,7 +4,8 @@
 # ways, malformed samples every 2 s, a 24 MiB sample every 60 s against a 16 MiB limit) for
 # MINUTES, in a private network namespace (nothing leaves this machine). Every 10 s it samples
 # the node's RSS, the longest wait between two published frames and the window's counters
-# (`itx latency --every 10`). It fails on RSS growth over 5 % after the first minute, on a gap
+# (`itx latency --every 10`). It fails on RSS growth over 5 % after the first minute (the
+# median of the last five minutes against that of the second minute), on a gap
 # over 1 s between frames while sweeps arrive, or on a 10 s window without frames (what a lost
 # static TF does: every sweep skipped). Then it records the node's outputs with `itx replay --record`, stops
 # one recording with SIGINT and one with SIGKILL, and reads both bags back (the killed one
@@ -74,13 +75,21 @@ wait "$node_pid" || node_status=$?
 pids=()
 
 python3 - "$out" "$node_status" <<'PY' | tee "$out/summary.txt" || verdict=1
-import json, sys
+import json, statistics, sys
 out, node_status = sys.argv[1], int(sys.argv[2])
 windows = [json.loads(l) for l in open(f"{out}/samples.jsonl") if l.startswith("{")]
 rss = [tuple(map(int, l.split())) for l in open(f"{out}/rss.tsv").readlines()[1:] if len(l.split()) == 2]
-after_first_minute = [kib for t, kib in rss if t >= 60]
-base = after_first_minute[0] if after_first_minute else None
-growth = (max(after_first_minute) - base) / base * 100 if base else float("nan")
+# Growth: the median of the last five minutes against the median of the second minute.
+# Single samples swing by some 10 MiB with the frame in flight (its tensors), so the largest
+# sample says more about the swing than the trend; a median of either window is the level.
+after_first_minute = [(t, kib) for t, kib in rss if t >= 60]
+end = after_first_minute[-1][0] if after_first_minute else 60
+second_minute = [kib for t, kib in after_first_minute if t < 120]
+last_five = [kib for t, kib in after_first_minute if t > end - 300]
+level_at_1 = statistics.median(second_minute) if second_minute else None
+level_at_end = statistics.median(last_five) if last_five else None
+growth = (level_at_end - level_at_1) / level_at_1 * 100 if level_at_1 else float("nan")
+base = after_first_minute[0][1] if after_first_minute else None
 gaps = [w["max_frame_gap_ms"] for w in windows if w["max_frame_gap_ms"] is not None]
 frames = [w["frames"] for w in windows]
 no_tf = sum(w["sweeps_without_transform"] or 0 for w in windows)
@@ -92,7 +101,8 @@ if max(gaps, default=1e9) > 1000.0: failures.append(f"a gap of {max(gaps):.0f} m
 if min(frames, default=0) == 0: failures.append("a 10 s window without frames")
 if node_status != 0: failures.append(f"the node exited with {node_status}")
 print(f"windows (10 s): {len(windows)}; frames {sum(frames)} ({min(frames, default=0)}..{max(frames, default=0)} per window)")
-print(f"RSS: first sample {rss[0][1] / 1024:.0f} MiB, at 1 min {base / 1024:.0f} MiB, max after {max(after_first_minute) / 1024:.0f} MiB, last {rss[-1][1] / 1024:.0f} MiB: growth {growth:.2f} %")
+print(f"RSS: first sample {rss[0][1] / 1024:.0f} MiB, at 1 min {base / 1024:.0f} MiB, max after {max(k for _, k in after_first_minute) / 1024:.0f} MiB, last {rss[-1][1] / 1024:.0f} MiB")
+print(f"RSS median of the second minute {level_at_1 / 1024:.1f} MiB, of the last five {level_at_end / 1024:.1f} MiB: growth {growth:.2f} %")
 median_gap = sorted(gaps)[len(gaps) // 2] if gaps else float("nan")
 print(f"longest gap between frames: {max(gaps, default=float('nan')):.0f} ms (median of the windows' longest: {median_gap:.0f} ms)")
 print(f"pipeline latency p50 per window: {min(lat, default=0):.0f}..{max(lat, default=0):.0f} ms; whole run p50/p99 {whole['pipeline_latency']['p50_ms']:.0f}/{whole['pipeline_latency']['p99_ms']:.0f} ms")

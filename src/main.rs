@@ -37,6 +37,14 @@ use interaction_transformer::train::{self, RunOptions, TrainConfig};
 use nalgebra::Isometry3;
 use tracing_subscriber::EnvFilter;
 
+/// The node runs for days beside a vehicle stack. glibc's allocator kept each thread arena's
+/// high-water mark mapped and, trimmed or not, the node's resident size crept up by about
+/// 0.7 MiB a minute with its live heap flat (`docs/reliability.md`); jemalloc reuses what a
+/// frame frees for the next one and hands back what stays unused for seconds.
+#[cfg(feature = "jemalloc")]
+#[global_allocator]
+static ALLOCATOR: tikv_jemallocator::Jemalloc = tikv_jemallocator::Jemalloc;
+
 /// Perception and prediction with the Interaction Transformer (Li et al., IROS 2020).
 #[derive(Parser)]
 #[command(name = "itx", version, about)]

@@ -13,7 +13,6 @@
 //! counter is on `/diagnostics`.
 
 mod diagnostics;
-mod heap;
 mod inbox;
 mod inputs;
 mod params;
@@ -55,6 +54,9 @@ use worker::{SweepJob, Worker};
 
 /// How often the DDS task checks for a shutdown request.
 const STOP_POLL_PERIOD: Duration = Duration::from_millis(50);
+
+/// How long a stopping node waits for its spinner to end.
+const SPINNER_STOP_TIMEOUT: Duration = Duration::from_secs(2);
 
 /// Why the node could not start (once running, bad input never stops it).
 #[derive(Debug, Error)]
@@ -219,11 +221,10 @@ pub fn run_node_with(
             source,
         })?;
 
+    let spinner = runtime.spawn(spinner.spin());
     runtime.block_on(async {
-        let spinner = tokio::spawn(spinner.spin());
         let mut inputs = subscriptions.stream();
         let mut stop_poll = tokio::time::interval(STOP_POLL_PERIOD);
-        let mut heap_trim = tokio::time::interval(heap::TRIM_PERIOD);
         let mut undecodable_log =
             RateLimit::new(Duration::from_secs_f64(settings.node.warn_period_s));
         while !stop() {
@@ -252,7 +253,6 @@ pub fn run_node_with(
                     // error and a supervisor (`respawn` in the launch file) restarts it.
                     None => break,
                 },
-                _ = heap_trim.tick() => heap::release_free_memory(),
                 _ = stop_poll.tick() => sweep_watch.check(|| {
                     context
                         .discovered_topics()
@@ -267,7 +267,19 @@ pub fn run_node_with(
         while let Some(output) = output_rx.recv().await {
             publishers.publish(output);
         }
-        spinner.abort();
+    });
+    // Dropping the node tells its spinner to stop, and the spinner then drops the node's
+    // parameter services and rosout writer while the participant still lives. Dropped with
+    // the runtime instead, after the participant, each of them logged an error (13 to 15 at
+    // every shutdown).
+    drop((publishers, subscriptions, node));
+    runtime.block_on(async {
+        if tokio::time::timeout(SPINNER_STOP_TIMEOUT, spinner)
+            .await
+            .is_err()
+        {
+            warn!("the node's spinner did not stop within {SPINNER_STOP_TIMEOUT:?}");
+        }
     });
     let counters = worker.join().map_err(|panic| {
         let reason = panic
