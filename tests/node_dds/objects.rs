@@ -125,8 +125,9 @@ netns_test!(objects_are_the_actors_for_autoware_frame_by_frame, domain 45, {
     assert_eq!(counters.predictions_skipped_unsubscribed, 0, "{counters:?}");
     assert_eq!(counters.prediction_errors, 0, "{counters:?}");
     assert_eq!(logged_errors, 0, "errors were logged");
-    // RustDDS logs one for each entity removed after its participant: the node's parameter
-    // services and rosout writer, held by its spinner, until the spinner was dropped first.
+    // Stopping logged errors before: RustDDS one for each entity removed after its participant
+    // (the parameter services and rosout writer its spinner held), ros2-client one for the
+    // spinner gone first, and RustDDS two for leaving multicast groups.
     let shutdown_errors = errors.load(Ordering::SeqCst) - logged_errors;
     assert_eq!(shutdown_errors, 0, "errors were logged while the node stopped");
     assert_eq!(got_actors.len(), 3, "{counters:?}");
