@@ -2,7 +2,9 @@
 //! the `mcap` crate parses it: its parser sets aside whatever a prefix claims (up to 4 GiB)
 //! before reading a byte, so a few bytes of a damaged or hostile file could claim gigabytes.
 //! Field layouts follow the MCAP specification (records whose fields are all fixed-size, and
-//! message data, which runs to the record's end, need no check).
+//! message data, which runs to the record's end, need no check). The crate parses every record
+//! of a summary section, whatever its opcode, so the header and attachment records are checked
+//! too.
 
 use mcap::records::op;
 
@@ -21,11 +23,15 @@ enum Field {
 pub(crate) fn check_field_lengths(opcode: u8, body: &[u8]) -> Result<(), String> {
     use Field::*;
     let fields: &[Field] = match opcode {
+        op::HEADER => &[Prefixed, Prefixed],
         op::SCHEMA => &[Fixed(2), Prefixed, Prefixed, Prefixed],
         op::CHANNEL => &[Fixed(4), Prefixed, Prefixed, StringMap],
         // The compression name; the records after it have a u64 length, bounded by the reader.
         op::CHUNK => &[Fixed(28), Prefixed],
         op::CHUNK_INDEX => &[Fixed(32), Prefixed, Fixed(8), Prefixed, Fixed(16)],
+        // The data has a u64 length, bounded by the crate; it slices the CRC (4 bytes) off the
+        // end before reading that length, so a body without room for both panics.
+        op::ATTACHMENT => &[Fixed(16), Prefixed, Prefixed, Fixed(12)],
         op::ATTACHMENT_INDEX => &[Fixed(40), Prefixed, Prefixed],
         op::STATISTICS => &[Fixed(42), Prefixed],
         op::METADATA => &[Prefixed, StringMap],
@@ -145,5 +151,27 @@ mod tests {
         channel[key_at..key_at + 4].copy_from_slice(&1000u32.to_le_bytes());
         assert!(check_field_lengths(op::CHANNEL, &channel).is_err());
         assert!(check_field_lengths(op::SCHEMA, &[1]).is_err(), "too short");
+    }
+
+    #[test]
+    fn header_and_attachment_strings_are_checked() {
+        let header = [string("ros2"), string("itx")].concat();
+        assert_eq!(check_field_lengths(op::HEADER, &header), Ok(()));
+        let mut huge = header.clone();
+        huge[..4].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(check_field_lengths(op::HEADER, &huge).is_err());
+
+        let mut attachment = vec![0; 16];
+        attachment.extend([string("a.txt"), string("text/plain")].concat());
+        attachment.extend(1u64.to_le_bytes());
+        attachment.push(b'x');
+        attachment.extend(0u32.to_le_bytes());
+        assert_eq!(check_field_lengths(op::ATTACHMENT, &attachment), Ok(()));
+        assert!(mcap::parse_record(op::ATTACHMENT, &attachment).is_ok());
+        // Cut two bytes after the data length: no room for the CRC.
+        let cut = &attachment[..attachment.len() - 3];
+        assert!(check_field_lengths(op::ATTACHMENT, cut).is_err());
+        // What the check spares the reader (mcap 0.26: a slice from past the end).
+        assert!(std::panic::catch_unwind(|| mcap::parse_record(op::ATTACHMENT, cut)).is_err());
     }
 }

@@ -389,6 +389,10 @@ impl McapMessages {
                     reader.notify_read(n);
                     unread = &unread[n..];
                 }
+                // A chunk holds schemas, channels and messages (MCAP specification); anything
+                // else in one is skipped unparsed, as at the top level.
+                LinearReadEvent::Record { opcode, .. }
+                    if !matches!(opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE) => {}
                 LinearReadEvent::Record { data, opcode } => {
                     check_field_lengths(opcode, data)
                         .map_err(|reason| self.corrupt(offset, format!("in chunk: {reason}")))?;
