@@ -26,8 +26,7 @@ pub(crate) fn check_field_lengths(opcode: u8, body: &[u8]) -> Result<(), String>
         op::HEADER => &[Prefixed, Prefixed],
         op::SCHEMA => &[Fixed(2), Prefixed, Prefixed, Prefixed],
         op::CHANNEL => &[Fixed(4), Prefixed, Prefixed, StringMap],
-        // The compression name; the records after it have a u64 length, bounded by the reader.
-        op::CHUNK => &[Fixed(28), Prefixed],
+        op::CHUNK => return check_chunk(body),
         op::CHUNK_INDEX => &[Fixed(32), Prefixed, Fixed(8), Prefixed, Fixed(16)],
         // The data has a u64 length, bounded by the crate; it slices the CRC (4 bytes) off the
         // end before reading that length, so a body without room for both panics.
@@ -75,6 +74,51 @@ fn prefixed(opcode: u8, bytes: &[u8]) -> Result<(&[u8], &[u8]), String> {
     Ok(rest.split_at(len))
 }
 
+/// Splits a `u64`-length-prefixed run of bytes off the front of `bytes`: (run, the rest).
+/// `what` names the run in the error.
+fn u64_prefixed(bytes: &[u8], what: impl Fn() -> String) -> Result<(&[u8], &[u8]), String> {
+    let (len, rest) = bytes
+        .split_first_chunk::<8>()
+        .ok_or_else(|| format!("{} ends inside its length", what()))?;
+    let len = u64::from_le_bytes(*len);
+    usize::try_from(len)
+        .ok()
+        .filter(|&len| len <= rest.len())
+        .map(|len| rest.split_at(len))
+        .ok_or_else(|| format!("{} claims {len} bytes; {} are left", what(), rest.len()))
+}
+
+/// Checks a chunk's records length against its body and, in a chunk stored uncompressed, the
+/// length of every record inside against what is left of the chunk: the `mcap` crate's reader
+/// subtracts each one from the chunk's remaining size unchecked (mcap 0.26: an overflow panic,
+/// or without overflow checks a chunk that runs on past its end). The records of a compressed
+/// chunk are bounded by the reader against the decompressed size.
+fn check_chunk(body: &[u8]) -> Result<(), String> {
+    let after_fixed = body
+        .get(28..)
+        .ok_or_else(|| format!("chunk record of {} bytes is too short", body.len()))?;
+    let (compression, rest) = prefixed(op::CHUNK, after_fixed)?;
+    let (records, _) = u64_prefixed(rest, || "a chunk's records field".into())?;
+    if compression.is_empty() {
+        for_each_record(records, |_, _| Ok(())).map_err(|e| format!("in a chunk, {e}"))?;
+    }
+    Ok(())
+}
+
+/// Calls `each` with the opcode and body of every record laid end to end in `bytes` (opcode,
+/// `u64` length, body); `Err` at the first that claims more than is left.
+fn for_each_record(
+    mut bytes: &[u8],
+    mut each: impl FnMut(u8, &[u8]) -> Result<(), String>,
+) -> Result<(), String> {
+    while let Some((&opcode, after)) = bytes.split_first() {
+        let (body, rest) = u64_prefixed(after, || format!("a record (opcode {opcode:#04x})"))?;
+        each(opcode, body)?;
+        bytes = rest;
+    }
+    Ok(())
+}
+
 /// Checks every record of the summary section, between the offset the footer gives and the
 /// footer; `Err` when one claims more than it holds (or the footer is unreadable).
 pub(crate) fn check_summary(file: &[u8]) -> Result<(), String> {
@@ -91,28 +135,11 @@ pub(crate) fn check_summary(file: &[u8]) -> Result<(), String> {
     if summary_start == 0 {
         return Ok(()); // no summary
     }
-    let mut rest = usize::try_from(summary_start)
+    let summary = usize::try_from(summary_start)
         .ok()
         .and_then(|start| file.get(start..footer_at))
         .ok_or_else(|| format!("the summary starts at {summary_start}, past the footer"))?;
-    while let Some((&opcode, after)) = rest.split_first() {
-        let (len, after) = after
-            .split_first_chunk::<8>()
-            .ok_or("the summary ends inside a record header")?;
-        let len = u64::from_le_bytes(*len);
-        let body = usize::try_from(len)
-            .ok()
-            .and_then(|len| after.get(..len))
-            .ok_or_else(|| {
-                format!(
-                    "a summary record claims {len} bytes; {} are left",
-                    after.len()
-                )
-            })?;
-        check_field_lengths(opcode, body)?;
-        rest = &after[body.len()..];
-    }
-    Ok(())
+    for_each_record(summary, check_field_lengths).map_err(|e| format!("in the summary, {e}"))
 }
 
 #[cfg(test)]
@@ -151,6 +178,39 @@ mod tests {
         channel[key_at..key_at + 4].copy_from_slice(&1000u32.to_le_bytes());
         assert!(check_field_lengths(op::CHANNEL, &channel).is_err());
         assert!(check_field_lengths(op::SCHEMA, &[1]).is_err(), "too short");
+    }
+
+    /// A chunk record's body around `records`, stored uncompressed.
+    fn chunk(records: &[u8]) -> Vec<u8> {
+        let mut body = vec![0; 28];
+        body.extend(string(""));
+        body.extend((records.len() as u64).to_le_bytes());
+        body.extend(records);
+        body
+    }
+
+    #[test]
+    fn records_in_an_uncompressed_chunk_must_fit_in_it() {
+        let mut message = vec![op::MESSAGE];
+        message.extend(3u64.to_le_bytes());
+        message.extend([1, 2, 3]);
+        let two = [message.clone(), message.clone()].concat();
+        assert_eq!(check_field_lengths(op::CHUNK, &chunk(&two)), Ok(()));
+        // The second record claims one byte past the chunk's end; the records length, more
+        // than the body holds.
+        let mut over = two.clone();
+        over[message.len() + 1] = 4;
+        let err = check_field_lengths(op::CHUNK, &chunk(&over)).unwrap_err();
+        assert!(err.contains("claims 4 bytes; 3 are left"), "{err}");
+        let mut short = chunk(&two);
+        short.truncate(short.len() - 1);
+        assert!(check_field_lengths(op::CHUNK, &short).is_err());
+        // A compressed chunk's records are the compressor's bytes, not records.
+        let mut zstd = vec![0; 28];
+        zstd.extend(string("zstd"));
+        zstd.extend(4u64.to_le_bytes());
+        zstd.extend([0xff; 4]);
+        assert_eq!(check_field_lengths(op::CHUNK, &zstd), Ok(()));
     }
 
     #[test]

@@ -378,9 +378,11 @@ fn missing_files_and_non_bags_are_refused_at_open() {
 
 /// The inputs `scripts/fuzz.sh` found (`docs/fuzzing.md`): mutated small bags whose summary
 /// records claim gigabytes inside (a schema's name, a channel's metadata), one whose
-/// channels claim message counts that overflow their sum, and one with a header record inside
-/// a chunk whose profile string claims gigabytes. Read under the capped allocator of
-/// this test binary, they end in an error or a scan, not an allocation or a panic.
+/// channels claim message counts that overflow their sum, one with a header record inside
+/// a chunk whose profile string claims gigabytes, and one whose uncompressed chunk holds a
+/// record running past the chunk's end (the `mcap` crate's reader underflowed). Read under the
+/// capped allocator of this test binary, they end in an error or a scan, not an allocation or a
+/// panic.
 #[test]
 fn fuzzer_found_mcap_files_are_read_without_huge_allocations() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/sensors/fuzz_regressions");
@@ -389,7 +391,7 @@ fn fuzzer_found_mcap_files_are_read_without_huge_allocations() {
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
-    assert_eq!(files.len(), 4);
+    assert_eq!(files.len(), 5);
     for file in files {
         if let Ok(reader) = BagReader::open(&file) {
             // `mcap_counts_*`: channels claiming message counts that overflow a u64 sum.
