@@ -93,7 +93,9 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 /// network as inference runs it (batch norms folded, the stem's merge as a strided conv): the
 /// folding changes float rounding, so it changed the bytes (not the evaluation, which
 /// `committed_results` checks), and with the classification head's classes and probabilities.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x67bb_25fa_ac77_3efe;
+/// The CPU backend's row-band convolutions (`vendor/PATCHES.md`) add the same products in
+/// another order: the bytes changed again, the evaluation `itx replay --eval` prints did not.
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x69ee_5d68_c293_7af1;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {

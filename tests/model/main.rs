@@ -5,6 +5,7 @@
 mod support;
 
 mod ablation;
+mod convolution;
 mod detector;
 mod detector_training;
 mod metrics_split;
