@@ -3,7 +3,10 @@
 //! over `frames` runs, with the analytic FLOPs of one frame. The prediction stage runs on
 //! exactly `actors` boxes (the best decoded detections, topped up with the frame's labels and
 //! then with boxes on a ring), so its cost does not depend on how trained the weights are.
-//! The network runs as the node runs it (batch norms folded, input encoded on the host).
+//! The network runs as the node runs it (batch norms folded, input encoded on the host). A
+//! model with an image stream fuses the scene's front camera as the node would (the JPEG
+//! decoded and the camera placed by TF once; resizing and planning the fusion are timed in the
+//! detector stage).
 //!
 //! Efficiency is a ratio, not a guess: after each timed frame, on the same cores and backend, a
 //! large single-precision matrix product ([`PEAK_MATMUL_SIZE`]²) measures what the machine
@@ -15,12 +18,13 @@ use std::time::Instant;
 use burn::tensor::{Device, Distribution, Tensor};
 
 use crate::boxes::BevBox;
+use crate::camera::{decode_compressed_image, CameraImage, CameraIntrinsics, ImageLimits};
 use crate::config::PerceptionConfig;
 use crate::dataset::{DataError, ExampleBuilder};
 use crate::frontend::Frontend;
 use crate::model::network::{ModelConfig, NetError};
 use crate::model::prediction::{InteractionConfig, PredictorConfig, WAYPOINT_PARAMS};
-use crate::model::{try_init_seeded, Detection};
+use crate::model::{try_init_seeded, CameraFrame, Detection};
 use crate::sim::{SimConfig, TrainingSamples};
 
 /// Side of the square f32 matrices whose product measures the backend's peak.
@@ -107,6 +111,10 @@ pub struct BenchReport {
     pub detect: Percentiles,
     pub prediction: Percentiles,
     pub frame: Percentiles,
+    /// Of it the image stream's, on every camera fused.
+    pub image_flops: u64,
+    /// Cameras the detector fused into the frame (0 without an image stream).
+    pub cameras_fused: usize,
     pub detector_flops: u64,
     pub prediction_flops: u64,
     /// GFLOP/s of a [`PEAK_MATMUL_SIZE`]² f32 matrix product on the same device, one after
@@ -171,6 +179,12 @@ impl fmt::Display for BenchReport {
             self.detector_flops as f64 * 1e-9,
             self.prediction_flops as f64 * 1e-9,
             (self.detector_flops + self.prediction_flops) as f64 * 1e-9
+        )?;
+        writeln!(
+            f,
+            "   cameras: {} fused; image stream {:.3} G of the detector's FLOPs",
+            self.cameras_fused,
+            self.image_flops as f64 * 1e-9
         )?;
         write!(
             f,
@@ -310,6 +324,32 @@ fn actor_boxes(detections: &[Detection], labels: &[BevBox], wanted: usize) -> Ve
         .collect()
 }
 
+/// `camera` placed by `frontend`'s TF at its stamp, as the node places it.
+fn placed_camera<'a>(
+    frontend: &Frontend,
+    camera: Option<&'a (CameraImage, CameraIntrinsics)>,
+    perception: &PerceptionConfig,
+) -> Result<Vec<CameraFrame<'a>>, BenchError> {
+    camera
+        .map(|(image, intrinsics)| {
+            let camera_from_base = frontend
+                .tf()
+                .lookup(
+                    &image.frame_id,
+                    &perception.sweeps.base_frame,
+                    image.stamp_ns,
+                )
+                .map_err(|e| BenchError::Invalid(format!("the simulated camera: {e}")))?;
+            Ok(CameraFrame {
+                image,
+                intrinsics,
+                camera_from_base,
+            })
+        })
+        .into_iter()
+        .collect()
+}
+
 /// Runs the benchmark on `device`.
 pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchError> {
     if config.frames == 0 || config.frames > 10_000 {
@@ -331,12 +371,24 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
     }
     let net =
         try_init_seeded(device, config.scene.seed, || config.model.init(device))?.fold_batch_norm();
-    let sample = TrainingSamples::new(config.scene.clone(), false)
+    let image_stream = config.model.detector.image.as_ref();
+    let sample = TrainingSamples::new(config.scene.clone(), image_stream.is_some())
         .map_err(|source| DataError::sim(config.scene.seed, source))?
         .next()
         .ok_or_else(|| BenchError::Invalid("the scene gave no frame".into()))?
         .map_err(|source| DataError::sim(config.scene.seed, source))?;
     let example = ExampleBuilder::new(config.perception.clone())?.example(&sample)?;
+    let camera = match (&sample.camera, image_stream) {
+        (Some((info, compressed)), Some(_)) => {
+            let invalid = |e: String| BenchError::Invalid(format!("the simulated camera: {e}"));
+            let image = decode_compressed_image(compressed, &ImageLimits::default())
+                .map_err(|e| invalid(e.to_string()))?;
+            let intrinsics =
+                CameraIntrinsics::from_camera_info(info).map_err(|e| invalid(e.to_string()))?;
+            Some((image, intrinsics))
+        }
+        _ => None,
+    };
     let labels: Vec<BevBox> = example.labels.iter().map(|l| l.bbox).collect();
 
     let (newest, earlier) = sample.sweeps.split_last().ok_or(DataError::NoSweep {
@@ -344,6 +396,7 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
     })?;
     let [_, h, w] = net.input_shape();
     let mut points = 0;
+    let mut cameras_fused = 0;
     let mut times: [Vec<f64>; 4] = Default::default();
     let probe = PeakProbe::new(device, PEAK_MATMUL_SIZE);
     let mut peak = Vec::with_capacity(config.frames);
@@ -361,11 +414,13 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         for sweep in earlier {
             frontend.on_point_cloud(sweep).map_err(DataError::from)?;
         }
+        let cameras = placed_camera(&frontend, camera.as_ref(), &config.perception)?;
         let started = Instant::now();
         let bev = frontend.on_point_cloud(newest).map_err(DataError::from)?;
         let voxelized = started.elapsed().as_secs_f64();
         points = bev.stats.points_in;
-        let found = net.detect_frame(bev.tensor, device)?;
+        let found = net.detect_frame(bev.tensor, &cameras, device)?;
+        cameras_fused = found.cameras_fused;
         let detected = started.elapsed().as_secs_f64();
         let boxes = actor_boxes(&found.detections, &labels, config.actors);
         net.predict(found.features, &boxes)?;
@@ -378,6 +433,9 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
             peak.push(probe.gflops());
         }
     }
+    let image_flops = image_stream.map_or(0, |stream| {
+        config.model.detector.image_flops(stream.input_hw())
+    });
     let [voxelize, detect, prediction, frame] = times.map(Percentiles::of);
     let timed =
         |p: Option<Percentiles>| p.ok_or_else(|| BenchError::Invalid("no timed frame".into()));
@@ -389,7 +447,9 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         detect: timed(detect)?,
         prediction: timed(prediction)?,
         frame: timed(frame)?,
-        detector_flops: config.model.detector.flops([h, w]),
+        image_flops: cameras_fused as u64 * image_flops,
+        cameras_fused,
+        detector_flops: config.model.detector.flops([h, w]) + cameras_fused as u64 * image_flops,
         prediction_flops: prediction_flops(&config.model.predictor, config.actors),
         peak_gflops: median(peak),
     })

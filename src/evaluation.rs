@@ -283,7 +283,7 @@ fn shared_detector_frame(
     let detector = models[0];
     let found = detector
         .inference_net()
-        .detect_frame(bev, detector.device())
+        .detect_frame(bev, &[], detector.device())
         .map_err(model_error)?;
     models
         .iter()

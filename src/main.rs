@@ -25,8 +25,8 @@ use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::player::{play_bag, FaultPlan, PlayOptions};
 use interaction_transformer::render::{render_scene, RenderConfig, SceneRender};
 use interaction_transformer::replay::harness::{self, HarnessOptions};
-use interaction_transformer::replay::replay_frames;
 use interaction_transformer::replay::sources::{self, score_sources};
+use interaction_transformer::replay::{self, replay_frames};
 use interaction_transformer::ros::args::NodeArgs;
 use interaction_transformer::shutdown::ShutdownSignal;
 use interaction_transformer::sim::{
@@ -376,6 +376,11 @@ enum Command {
         /// Score the outputs against the bags' `/ground_truth/actors` (paper metrics).
         #[arg(long)]
         eval: bool,
+        /// Leave the bags' cameras out (LiDAR and map only). Without it, weights with an image
+        /// stream fuse every camera a bag holds (`<name>/image[/compressed]` beside
+        /// `<name>/camera_info`).
+        #[arg(long, conflicts_with = "publish")]
+        no_cameras: bool,
         /// Write BEV PNGs (points, map, ground truth, detections, trajectories) here.
         #[arg(long)]
         render: Option<PathBuf>,
@@ -1156,6 +1161,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             params,
             map_file,
             eval,
+            no_cameras,
             render,
             render_every,
             json,
@@ -1202,7 +1208,13 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 return Ok(());
             }
             let model = TrainedModel::load(&weights, &default_device())?;
+            let cameras = if no_cameras || !model.inference_net().has_image_stream() {
+                Vec::new()
+            } else {
+                replay::cameras_of_bags(&bags)?
+            };
             let config = PipelineConfig {
+                cameras,
                 tracker: tracker_params(params.as_deref())?,
                 map: map_file.source(MapSource::Messages)?,
                 ..PipelineConfig::lidar_only(model.config().perception.clone())

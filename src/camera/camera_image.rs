@@ -1,5 +1,7 @@
 //! The decoded camera frame every image message becomes, and the bounds on decoding one.
 
+use image::imageops::FilterType;
+
 /// One camera frame as packed 8-bit RGB, row-major, no row padding.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct CameraImage {
@@ -25,6 +27,27 @@ impl CameraImage {
             }
         }
         chw
+    }
+
+    /// [`Self::to_chw_f32`] of the image resized to `width_px` × `height_px` (bilinear, as
+    /// the image stream is trained on); the image as it is when it already has that size.
+    pub fn resized_chw_f32(&self, [width_px, height_px]: [u32; 2]) -> Vec<f32> {
+        if [self.width, self.height] == [width_px, height_px] {
+            return self.to_chw_f32();
+        }
+        let Some(source) = image::RgbImage::from_raw(self.width, self.height, self.rgb.clone())
+        else {
+            // A decoder's output always fills `width × height × 3`; keep the model's input size.
+            return vec![0.0; 3 * width_px as usize * height_px as usize];
+        };
+        let resized = image::imageops::resize(&source, width_px, height_px, FilterType::Triangle);
+        Self {
+            width: width_px,
+            height: height_px,
+            rgb: resized.into_raw(),
+            ..Self::default()
+        }
+        .to_chw_f32()
     }
 }
 
@@ -149,5 +172,26 @@ mod tests {
         assert_eq!(at(1, 0, 2), 1.0);
         assert_eq!(at(2, 0, 0), 0.0);
         assert_eq!((at(0, 1, 2), at(1, 1, 2), at(2, 1, 2)), (0.0, 0.0, 0.2));
+    }
+
+    #[test]
+    fn resizing_halves_a_two_tone_image_and_keeps_its_size_when_it_fits() {
+        // 4 × 2: left half red, right half blue.
+        let rgb = (0..8)
+            .flat_map(|i| if i % 4 < 2 { [255, 0, 0] } else { [0, 0, 255] })
+            .collect();
+        let image = CameraImage {
+            width: 4,
+            height: 2,
+            rgb,
+            ..CameraImage::default()
+        };
+        assert_eq!(image.resized_chw_f32([4, 2]), image.to_chw_f32());
+        let half = image.resized_chw_f32([2, 1]);
+        assert_eq!(half.len(), 6);
+        // Planes R, G, B of the 2 × 1 result: red on the left, blue on the right.
+        assert!(half[0] > 0.7 && half[1] < 0.3, "{half:?}");
+        assert!(half[4] < 0.3 && half[5] > 0.7, "{half:?}");
+        assert_eq!(&half[2..4], &[0.0, 0.0]);
     }
 }

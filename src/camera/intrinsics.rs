@@ -232,6 +232,35 @@ impl CameraIntrinsics {
         Self::from_camera_info(&info)
     }
 
+    /// The calibration of this camera's images resized to `width_px` × `height_px`: K and P
+    /// scaled per axis about pixel centres (u' = s·(u + ½) − ½), distortion and R unchanged
+    /// (they act on normalized coordinates). `None` for a zero size.
+    pub fn resized(&self, [width_px, height_px]: [u32; 2]) -> Option<Self> {
+        if width_px == 0 || height_px == 0 {
+            return None;
+        }
+        let sx = f64::from(width_px) / f64::from(self.width_px);
+        let sy = f64::from(height_px) / f64::from(self.height_px);
+        let scale = Matrix3::new(
+            sx,
+            0.0,
+            0.5 * sx - 0.5,
+            0.0,
+            sy,
+            0.5 * sy - 0.5,
+            0.0,
+            0.0,
+            1.0,
+        );
+        Some(Self {
+            width_px,
+            height_px,
+            k: scale * self.k,
+            p: scale * self.p,
+            ..self.clone()
+        })
+    }
+
     /// The camera's optical frame.
     pub fn frame_id(&self) -> &str {
         &self.frame_id
@@ -390,6 +419,28 @@ mod tests {
             (uv.x - expected[0]).abs() < 1e-9 && (uv.y - expected[1]).abs() < 1e-9,
             "{point:?} → {uv} not {expected:?}"
         );
+    }
+
+    #[test]
+    fn a_resized_calibration_projects_where_the_resized_image_shows_the_point() {
+        // Radial-tangential distortion, so the resize must leave D alone and scale only K, P.
+        let camera = intrinsics("plumb_bob", &[-0.2, 0.05, 0.001, -0.002, 0.0]);
+        let half = camera.resized([320, 240]).expect("a non-zero size");
+        assert_eq!([half.width_px(), half.height_px()], [320, 240]);
+        for point in [[1.0, 0.5, 10.0], [-2.0, 1.0, 6.0], [0.0, 0.0, 3.0]] {
+            let full = camera.project_raw(&Point3::from(point)).unwrap();
+            // Pixel centres: full-size pixels 0 and 1 (centres 0, 1) are half-size pixel 0
+            // (centre 0), so u' = (u + 0.5) / 2 - 0.5.
+            assert_projects(
+                &half,
+                point,
+                [(full.x + 0.5) / 2.0 - 0.5, (full.y + 0.5) / 2.0 - 0.5],
+            );
+            let rect = half.project_rectified(&Point3::from(point)).unwrap();
+            let full_rect = camera.project_rectified(&Point3::from(point)).unwrap();
+            assert!((rect.x - ((full_rect.x + 0.5) / 2.0 - 0.5)).abs() < 1e-9);
+        }
+        assert!(camera.resized([0, 240]).is_none());
     }
 
     #[test]

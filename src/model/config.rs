@@ -15,6 +15,11 @@ use super::detection_targets::TargetConfig;
 use super::image_stream::ImageStreamConfig;
 use super::Detector;
 
+/// Smallest image input: the ResNet's last stage is at stride 32.
+const MIN_IMAGE_INPUT_PX: u32 = 32;
+/// Largest image input (8K video).
+const MAX_IMAGE_INPUT_PX: u32 = 8192;
+
 /// The whole detector: backbone streams, fusion, head, decoding, targets and loss.
 #[derive(Config, Debug, PartialEq)]
 pub struct DetectorConfig {
@@ -48,7 +53,10 @@ pub enum DetectorConfigError {
     Backbone(BevBackboneConfig),
     #[error("invalid continuous fusion: {0:?}")]
     Fusion(ContinuousFusionConfig),
-    #[error("image stream widths must be positive: {0:?}")]
+    #[error(
+        "image stream widths must be positive and its input {MIN_IMAGE_INPUT_PX} to \
+         {MAX_IMAGE_INPUT_PX} px: {0:?}"
+    )]
     Image(ImageStreamConfig),
     #[error("head_hidden_channels must be positive")]
     Head,
@@ -120,7 +128,12 @@ impl DetectorConfig {
             return Err(DetectorConfigError::Backbone(self.bev.clone()));
         }
         if let Some(image) = &self.image {
-            if image.base_width == 0 || image.output_channels == 0 {
+            let input_ok = |px: u32| (MIN_IMAGE_INPUT_PX..=MAX_IMAGE_INPUT_PX).contains(&px);
+            if image.base_width == 0
+                || image.output_channels == 0
+                || !input_ok(image.input_width_px)
+                || !input_ok(image.input_height_px)
+            {
                 return Err(DetectorConfigError::Image(image.clone()));
             }
         }

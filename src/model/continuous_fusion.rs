@@ -30,7 +30,7 @@ use crate::camera::CameraIntrinsics;
 
 /// Most neighbours per cell and cameras per sample the geometry accepts.
 const MAX_NEIGHBOURS: usize = 16;
-const MAX_CAMERAS: usize = 16;
+pub const MAX_CAMERAS: usize = 16;
 /// Largest neighbour search window radius [feature cells].
 const MAX_SEARCH_RADIUS_CELLS: usize = 64;
 

@@ -87,9 +87,15 @@ impl BasicBlock {
     }
 }
 
-/// Widths of the ResNet-18 and of the FPN on top of it.
+/// Input size and widths of the ResNet-18 and of the FPN on top of it.
 #[derive(Config, Debug, PartialEq)]
 pub struct ImageStreamConfig {
+    /// Every camera image is resized to this many pixels across (and its calibration with
+    /// it) before the ResNet; the paper's images are 800 × 450.
+    #[config(default = 800)]
+    pub input_width_px: u32,
+    #[config(default = 450)]
+    pub input_height_px: u32,
     /// Width of `conv1` and `layer1`; each later layer doubles it. torchvision's ResNet-18
     /// (and its ImageNet weights) is 64.
     #[config(default = 64)]
@@ -169,6 +175,11 @@ impl ImageStreamConfig {
             laterals,
             smooth: ConvBnConfig::new([self.output_channels; 2], 3).init(device),
         }
+    }
+
+    /// The `[rows, cols]` every image is resized to.
+    pub fn input_hw(&self) -> [usize; 2] {
+        [self.input_height_px as usize, self.input_width_px as usize]
     }
 
     /// FLOPs of one image of `image_hw` pixels (convolutions only, 2 per multiply–add).

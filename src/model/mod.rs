@@ -8,6 +8,7 @@
 //! ([`feature_cell_centre`]).
 
 pub mod bev_backbone;
+pub mod camera_input;
 pub mod classification_head;
 pub mod config;
 pub mod continuous_fusion;
@@ -30,6 +31,7 @@ use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Device, Tensor};
 
 pub use bev_backbone::InputFormat;
+pub use camera_input::CameraFrame;
 pub use config::{DetectorConfig, DetectorConfigError};
 pub use continuous_fusion::{CameraView, FusionError, FusionGeometry, FusionSample, FusionTensors};
 pub use description::ModelDescription;

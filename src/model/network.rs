@@ -20,6 +20,7 @@ use burn::store::ModuleSnapshot;
 use burn::tensor::{Device, Tensor, TensorData};
 use thiserror::Error;
 
+use super::camera_input::{CameraFrame, FrameCameras};
 use super::classification_head::{ClassificationHead, ClassificationHeadConfig};
 use super::detection::DecodeError;
 use super::detection_loss::DetectionLoss;
@@ -31,7 +32,7 @@ use super::prediction::{
 };
 use super::{
     decode_detections, ActorLabel, Detection, DetectionTargets, Detector, DetectorConfig,
-    DetectorConfigError, DetectorOutput, InputFormat,
+    DetectorConfigError, DetectorOutput, FusionError, InputFormat,
 };
 use crate::bev::{BevTensor, VoxelizerConfig};
 use crate::boxes::{BevBox, ClassProbabilities};
@@ -68,8 +69,8 @@ impl ModelConfig {
         Self::new(bev, detector, predictor)
     }
 
-    /// Paper widths throughout (the detector's camera stream is used only when cameras are
-    /// fed; [`InteractionTransformerNet`] runs LiDAR + map).
+    /// Paper widths throughout, with the detector's camera stream (used for the cameras given
+    /// to [`InteractionTransformerNet::infer`]).
     pub fn paper(bev: VoxelizerConfig) -> Self {
         let detector = DetectorConfig::paper(bev.channels());
         let predictor = PredictorConfig::paper(detector.bev.output_channels);
@@ -176,6 +177,8 @@ pub enum NetError {
     },
     #[error("{labels} label lists for a batch of {batch}")]
     LabelBatch { labels: usize, batch: usize },
+    #[error("camera fusion: {0}")]
+    Fusion(#[from] FusionError),
 }
 
 /// Which boxes the prediction stage is trained on; see the module docs.
@@ -210,6 +213,8 @@ pub struct StageTimes {
 pub struct Inference {
     pub actors: Vec<ActorForecast>,
     pub times: StageTimes,
+    /// Cameras the detector fused (0: LiDAR + map only).
+    pub cameras_fused: usize,
 }
 
 /// The detector's output for one frame, before the prediction stage.
@@ -220,6 +225,8 @@ pub struct FrameDetections {
     /// Decoded detections, best first, at most `max_actors_per_sample`.
     pub detections: Vec<Detection>,
     pub times: StageTimes,
+    /// Cameras the detector fused (0: LiDAR + map only).
+    pub cameras_fused: usize,
 }
 
 /// Detector and prediction stage as one module (paper §III-E).
@@ -547,9 +554,15 @@ impl InteractionTransformerNet {
         }
     }
 
-    /// Detections and trajectories of one BEV frame on `device`, for the node.
-    pub fn infer(&self, frame: &BevTensor, device: &Device) -> Result<Inference, NetError> {
-        let found = self.detect_frame(frame, device)?;
+    /// Detections and trajectories of one BEV frame (and the cameras near it in time) on
+    /// `device`, for the node.
+    pub fn infer(
+        &self,
+        frame: &BevTensor,
+        cameras: &[CameraFrame<'_>],
+        device: &Device,
+    ) -> Result<Inference, NetError> {
+        let found = self.detect_frame(frame, cameras, device)?;
         let started = Instant::now();
         let actors = self.predict(found.features, &found.detections)?;
         Ok(Inference {
@@ -558,7 +571,40 @@ impl InteractionTransformerNet {
                 prediction_s: started.elapsed().as_secs_f64(),
                 ..found.times
             },
+            cameras_fused: found.cameras_fused,
         })
+    }
+
+    /// Whether the detector has an image stream, so that cameras given to [`Self::infer`]
+    /// are used.
+    pub fn has_image_stream(&self) -> bool {
+        self.detector.has_image_stream()
+    }
+
+    /// The fusion plan of `cameras` for `frame`; `None` without an image stream or a usable
+    /// camera.
+    fn plan_cameras(
+        &self,
+        frame: &BevTensor,
+        cameras: &[CameraFrame<'_>],
+        device: &Device,
+    ) -> Result<Option<FrameCameras>, NetError> {
+        let detector = &self.config.detector;
+        let (Some(stream), Some(fusion)) = (&detector.image, detector.fusion()) else {
+            return Ok(None);
+        };
+        if cameras.is_empty() {
+            return Ok(None);
+        }
+        Ok(FrameCameras::plan(
+            frame,
+            &self.config.bev,
+            stream,
+            &fusion,
+            self.detector.output_stride(),
+            cameras,
+            device,
+        )?)
     }
 
     /// Whether `other`'s detector has this one's config and exactly its weights and running
@@ -582,11 +628,13 @@ impl InteractionTransformerNet {
     }
 
     /// The detector's half of [`Self::infer`]: features and decoded detections of one BEV
-    /// frame on `device`, timed (the prediction time is left 0). Models that share this
-    /// detector (the frozen-detector ablation) can each [`Self::predict`] from one call.
+    /// frame on `device`, timed (the prediction time is left 0; the detector time includes
+    /// resizing the camera images and planning their fusion). Models that share this detector
+    /// (the frozen-detector ablation) can each [`Self::predict`] from one call.
     pub fn detect_frame(
         &self,
         frame: &BevTensor,
+        cameras: &[CameraFrame<'_>],
         device: &Device,
     ) -> Result<FrameDetections, NetError> {
         let got = [frame.channels, frame.rows, frame.cols];
@@ -604,7 +652,10 @@ impl InteractionTransformerNet {
             device,
         );
         self.check_input(&bev)?;
-        let output = self.detector.forward(bev, None);
+        let planned = self.plan_cameras(frame, cameras, device)?;
+        let output = self
+            .detector
+            .forward(bev, planned.as_ref().map(FrameCameras::batch));
         let head_values = output.head.clone().into_data(); // waits for the detector
         let detector_s = started.elapsed().as_secs_f64();
         let detections = decode_detections(
@@ -622,6 +673,7 @@ impl InteractionTransformerNet {
                 decode_s: started.elapsed().as_secs_f64() - detector_s,
                 prediction_s: 0.0,
             },
+            cameras_fused: planned.as_ref().map_or(0, FrameCameras::count),
         })
     }
 }

@@ -22,6 +22,9 @@ pub struct NodeCounters {
     /// Frames whose debug topics were published.
     pub frames_published: u64,
     pub predictions: u64,
+    /// Of the predictions, those into which the detector fused a camera and the others.
+    pub frames_fused: u64,
+    pub frames_lidar_only: u64,
     /// Frames not given to the model because nobody subscribed to any `~/output/*`.
     pub predictions_skipped_unsubscribed: u64,
     pub prediction_errors: u64,
@@ -47,6 +50,8 @@ impl NodeCounters {
             ("input_queue_overflows", self.input_queue_overflows),
             ("inputs_superseded", self.inputs_superseded),
             ("predictions", self.predictions),
+            ("frames_fused", self.frames_fused),
+            ("frames_lidar_only", self.frames_lidar_only),
             (
                 "predictions_skipped_unsubscribed",
                 self.predictions_skipped_unsubscribed,

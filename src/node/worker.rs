@@ -304,6 +304,11 @@ impl Worker {
             }
             Some(Ok(prediction)) => {
                 run.counters.predictions += 1;
+                if prediction.cameras_fused > 0 {
+                    run.counters.frames_fused += 1;
+                } else {
+                    run.counters.frames_lidar_only += 1;
+                }
                 Some(prediction.messages)
             }
             Some(Err(e)) => {

@@ -18,10 +18,12 @@ use crate::config::PerceptionConfig;
 use crate::frontend::{BevFrame, Frontend, FrontendError, MapSource};
 use crate::map::OccupancyLayer;
 use crate::model::ActorForecast;
+use crate::ros::cdr::{self, CdrError};
 use crate::ros::msgs::grid_map_msgs::GridMap;
 use crate::ros::msgs::nav_msgs::OccupancyGrid;
-use crate::ros::msgs::sensor_msgs::PointCloud2;
+use crate::ros::msgs::sensor_msgs::{CameraInfo, CompressedImage, Image, PointCloud2};
 use crate::ros::msgs::tf2_msgs::TFMessage;
+use crate::ros::msgs::RosMessage;
 use crate::tracking::{InvalidTrackerConfig, TrackUpdate, Tracker, TrackerConfig};
 
 pub use cameras::{CameraError, CameraMessage, CameraStore};
@@ -31,14 +33,19 @@ pub use outputs::{
     model_outputs, ModelOutputs, ACTORS_TOPIC, MARKERS_TOPIC, NOMINAL_HEIGHT_M, OBJECTS_TOPIC,
     TRACKED_OBJECTS_TOPIC,
 };
-pub use predictor::{ActorPredictor, CameraSnapshot, PredictError};
+pub use predictor::{ActorPredictor, CameraSnapshot, ModelAnswer, PredictError};
+
+/// The topics of a camera in a bag, after its name.
+pub const CAMERA_TOPIC_SUFFIXES: [&str; 3] = ["/image", "/image/compressed", "/camera_info"];
 
 /// What the pipeline is built from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PipelineConfig {
     /// The BEV input (the weights' own, see [`crate::inference::TrainedModel::config`]).
     pub perception: PerceptionConfig,
-    /// Camera names, indexing [`Pipeline::on_camera`]; empty: LiDAR only.
+    /// Camera names, indexing [`Pipeline::on_camera`]; empty: LiDAR only. In a bag
+    /// ([`Pipeline::on_cdr`]) a camera's name is its topics' prefix: `<name>/image`,
+    /// `<name>/image/compressed` and `<name>/camera_info`.
     pub cameras: Vec<String>,
     /// A camera image goes to the model only if its stamp is this close to the sweep's [s].
     pub camera_tolerance_s: f64,
@@ -46,6 +53,17 @@ pub struct PipelineConfig {
     pub map: MapSource,
     /// How predicted actors are joined into tracks across frames.
     pub tracker: TrackerConfig,
+}
+
+/// A bag message the pipeline could not use.
+#[derive(Debug, Error)]
+pub enum InputError {
+    #[error(transparent)]
+    FrontEnd(#[from] FrontendError),
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    #[error("camera message on {topic}: {source}")]
+    CameraCdr { topic: String, source: CdrError },
 }
 
 /// A pipeline setting out of range.
@@ -79,6 +97,8 @@ pub struct Prediction {
     pub tracks: TrackUpdate,
     /// As they are published.
     pub messages: ModelOutputs,
+    /// Cameras the detector fused; 0: LiDAR (and map) only.
+    pub cameras_fused: usize,
 }
 
 /// What one sweep produced.
@@ -113,7 +133,11 @@ impl Answer {
         let prediction = match self.predictor.as_mut() {
             Some(predictor) if predict => {
                 let cameras = self.cameras.near(frame.stamp_ns, self.camera_tolerance_ns);
-                Some(predictor.predict(&frame, &cameras).map(|forecasts| {
+                Some(predictor.predict(&frame, &cameras).map(|answer| {
+                    let ModelAnswer {
+                        forecasts,
+                        cameras_fused,
+                    } = answer;
                     let tracks =
                         self.tracker
                             .update(frame.stamp_ns, &frame.fixed_from_base, &forecasts);
@@ -126,6 +150,7 @@ impl Answer {
                         ),
                         forecasts,
                         tracks,
+                        cameras_fused,
                     }
                 }))
             }
@@ -190,8 +215,13 @@ impl Pipeline {
     }
 
     /// An image or calibration of camera `index` (its place in [`PipelineConfig::cameras`]).
+    /// An image is placed by TF (`sweeps.base_frame` → its `frame_id` at its stamp) as it
+    /// arrives; one TF cannot place yet is kept but not fused.
     pub fn on_camera(&mut self, index: usize, message: CameraMessage) -> Result<(), CameraError> {
-        self.answer.cameras.on_message(index, message)
+        let (tf, base_frame) = (self.frontend.tf(), &self.answer.base_frame);
+        self.answer.cameras.on_message(index, message, |image| {
+            tf.lookup(&image.frame_id, base_frame, image.stamp_ns).ok()
+        })
     }
 
     /// A LiDAR sweep: its BEV frame, and with `predict` (and a model) the frame's outputs,
@@ -206,16 +236,44 @@ impl Pipeline {
     }
 
     /// A CDR-encoded message routed by its ROS type, as a bag holds it: TF and maps update the
-    /// state, a point cloud is a sweep ([`Self::on_sweep`], with `predict`), other types are
-    /// ignored (`Ok(None)`). `/tf_static` is recognised by its topic name.
+    /// state, a configured camera's image or calibration is kept ([`Self::on_camera`]), a point
+    /// cloud is a sweep ([`Self::on_sweep`], with `predict`), other types are ignored
+    /// (`Ok(None)`). `/tf_static` is recognised by its topic name.
     pub fn on_cdr(
         &mut self,
         topic: &str,
         type_name: &str,
         data: &[u8],
         predict: bool,
-    ) -> Result<Option<SweepOutputs<'_>>, FrontendError> {
+    ) -> Result<Option<SweepOutputs<'_>>, InputError> {
+        if let Some(index) = self.camera_of_topic(topic) {
+            let decode_error = |source| InputError::CameraCdr {
+                topic: topic.to_owned(),
+                source,
+            };
+            let message = match type_name {
+                Image::TYPE_NAME => CameraMessage::Image(cdr::decode(data).map_err(decode_error)?),
+                CompressedImage::TYPE_NAME => {
+                    CameraMessage::Compressed(cdr::decode(data).map_err(decode_error)?)
+                }
+                CameraInfo::TYPE_NAME => {
+                    CameraMessage::Info(Box::new(cdr::decode(data).map_err(decode_error)?))
+                }
+                _ => return Ok(None),
+            };
+            self.on_camera(index, message)?;
+            return Ok(None);
+        }
         let frame = self.frontend.on_cdr(topic, type_name, data)?;
         Ok(frame.map(|frame| self.answer.to(frame, predict)))
+    }
+
+    /// The configured camera whose bag topics `topic` is one of.
+    fn camera_of_topic(&self, topic: &str) -> Option<usize> {
+        self.answer.cameras.names().position(|name| {
+            topic
+                .strip_prefix(name)
+                .is_some_and(|rest| CAMERA_TOPIC_SUFFIXES.contains(&rest))
+        })
     }
 }

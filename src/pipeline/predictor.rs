@@ -2,12 +2,13 @@
 //! in, detected actors with their predicted trajectories out. The pipeline knows nothing of
 //! the model beyond this trait, so it runs, and is tested, without one.
 
+use nalgebra::Isometry3;
 use thiserror::Error;
 
 use crate::camera::{CameraImage, CameraIntrinsics};
 use crate::frontend::BevFrame;
 use crate::inference::TrainedModel;
-use crate::model::ActorForecast;
+use crate::model::{ActorForecast, CameraFrame};
 
 /// Why a prediction failed; the caller logs it, counts it and goes on with the next sweep.
 #[derive(Debug, Error)]
@@ -25,6 +26,29 @@ pub struct CameraSnapshot<'a> {
     pub image: &'a CameraImage,
     /// Absent until the camera's `camera_info` has arrived.
     pub intrinsics: Option<&'a CameraIntrinsics>,
+    /// Maps the sweep's `base_link` points into the image's optical frame (TF at the image's
+    /// stamp); absent when TF could not place the image.
+    pub camera_from_base: Option<Isometry3<f64>>,
+}
+
+impl<'a> CameraSnapshot<'a> {
+    /// The camera as the model takes it; `None` until it is calibrated and placed.
+    fn to_frame(self) -> Option<CameraFrame<'a>> {
+        Some(CameraFrame {
+            image: self.image,
+            intrinsics: self.intrinsics?,
+            camera_from_base: self.camera_from_base?,
+        })
+    }
+}
+
+/// What the model made of one frame.
+#[derive(Debug, Clone, Default)]
+pub struct ModelAnswer {
+    /// Actors in the frame's `base_link`.
+    pub forecasts: Vec<ActorForecast>,
+    /// Cameras the detector fused; 0: LiDAR (and map) only.
+    pub cameras_fused: usize,
 }
 
 /// A model that detects actors in a BEV frame and predicts their futures.
@@ -35,19 +59,28 @@ pub trait ActorPredictor: Send {
         &mut self,
         frame: &BevFrame<'_>,
         cameras: &[CameraSnapshot<'_>],
-    ) -> Result<Vec<ActorForecast>, PredictError>;
+    ) -> Result<ModelAnswer, PredictError>;
 }
 
 impl ActorPredictor for TrainedModel {
-    /// LiDAR and map only: the committed weights have no image stream yet.
+    /// Fuses the calibrated, placed cameras when the weights have an image stream; LiDAR and
+    /// map only otherwise.
     fn predict(
         &mut self,
         frame: &BevFrame<'_>,
-        _cameras: &[CameraSnapshot<'_>],
-    ) -> Result<Vec<ActorForecast>, PredictError> {
-        self.inference_net()
-            .infer(frame.tensor, self.device())
-            .map(|inference| inference.actors)
+        cameras: &[CameraSnapshot<'_>],
+    ) -> Result<ModelAnswer, PredictError> {
+        let net = self.inference_net();
+        let cameras: Vec<CameraFrame<'_>> = if net.has_image_stream() {
+            cameras.iter().filter_map(|c| c.to_frame()).collect()
+        } else {
+            Vec::new()
+        };
+        net.infer(frame.tensor, &cameras, self.device())
+            .map(|inference| ModelAnswer {
+                forecasts: inference.actors,
+                cameras_fused: inference.cameras_fused,
+            })
             .map_err(|e| PredictError {
                 reason: e.to_string(),
             })

@@ -115,6 +115,9 @@ pub struct HarnessSummary {
     /// Of them, by `ActorClass` value: unknown, car, van, truck, bus.
     pub actors_by_class: [u64; 5],
     pub prediction_errors: u64,
+    /// Answered frames into which the detector fused at least one camera, and the others.
+    pub frames_fused: u64,
+    pub frames_lidar_only: u64,
     /// Per frame, from handing the sweep to the front end to the output messages [ms].
     pub latency: Option<Percentiles>,
     /// Summed over the bags.
@@ -488,6 +491,11 @@ impl ReplaySink for Harness<'_> {
             None => return,
         };
         self.latencies_s.push(elapsed.as_secs_f64());
+        if prediction.cameras_fused > 0 {
+            self.summary.frames_fused += 1;
+        } else {
+            self.summary.frames_lidar_only += 1;
+        }
         let messages = &prediction.messages;
         self.summary.actors_published += messages.actors.actors.len() as u64;
         for actor in &messages.actors.actors {
@@ -607,6 +615,11 @@ impl fmt::Display for HarnessSummary {
         writeln!(
             f,
             "actors by class: {car} car, {van} van, {truck} truck, {bus} bus, {unknown} unknown"
+        )?;
+        writeln!(
+            f,
+            "cameras: {} frames fused, {} LiDAR and map only",
+            self.frames_fused, self.frames_lidar_only
         )?;
         if let Some(p) = self.latency {
             writeln!(

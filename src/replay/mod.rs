@@ -5,6 +5,7 @@
 pub mod harness;
 pub mod sources;
 
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use tracing::warn;
@@ -12,7 +13,7 @@ use tracing::warn;
 use crate::bag::{BagError, BagMessage, BagReader};
 use crate::frontend::{BevFrame, FrontendCounters};
 use crate::pipeline::{Pipeline, SweepOutputs};
-use crate::ros::msgs::sensor_msgs::PointCloud2;
+use crate::ros::msgs::sensor_msgs::{CameraInfo, CompressedImage, Image, PointCloud2};
 use crate::ros::msgs::RosMessage;
 use crate::shutdown::ShutdownSignal;
 
@@ -58,6 +59,46 @@ impl<F: FnMut(&BevFrame<'_>)> ReplaySink for FrameSink<F> {
     fn sweep(&mut self, _message: &BagMessage, outputs: SweepOutputs<'_>, _elapsed: Duration) {
         (self.0)(&outputs.frame);
     }
+}
+
+/// The cameras `reader` holds, named as [`crate::pipeline::PipelineConfig::cameras`] names a
+/// bag's cameras: the prefix of every image topic (raw or compressed) that has a
+/// `sensor_msgs/CameraInfo` topic beside it, in topic order.
+pub fn bag_cameras(reader: &BagReader) -> Vec<String> {
+    let topics = reader.topics();
+    let has_topic = |name: &str, type_name: &str| {
+        topics
+            .iter()
+            .any(|t| t.name == name && t.type_name == type_name)
+    };
+    let mut cameras: Vec<String> = Vec::new();
+    for topic in topics {
+        let prefix = match topic.type_name.as_str() {
+            Image::TYPE_NAME => topic.name.strip_suffix("/image"),
+            CompressedImage::TYPE_NAME => topic.name.strip_suffix("/image/compressed"),
+            _ => None,
+        };
+        if let Some(prefix) = prefix.filter(|p| !p.is_empty()) {
+            let calibrated = has_topic(&format!("{prefix}/camera_info"), CameraInfo::TYPE_NAME);
+            if calibrated && !cameras.iter().any(|c| c == prefix) {
+                cameras.push(prefix.to_owned());
+            }
+        }
+    }
+    cameras
+}
+
+/// [`bag_cameras`] of every bag in `bags`, each camera once, in the bags' order.
+pub fn cameras_of_bags(bags: &[PathBuf]) -> Result<Vec<String>, BagError> {
+    let mut cameras: Vec<String> = Vec::new();
+    for bag in bags {
+        for camera in bag_cameras(&BagReader::open(bag)?) {
+            if !cameras.contains(&camera) {
+                cameras.push(camera);
+            }
+        }
+    }
+    Ok(cameras)
 }
 
 /// The first point-cloud topic of `reader`, or `requested` after checking its type.

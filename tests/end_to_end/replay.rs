@@ -1,22 +1,25 @@
 //! The bag-replay harness on the bundled simulator bags with the committed weights: an answer
 //! for every sweep, boxes where the ground truth is (metrics above a floor), a recorded bag
 //! that reads back with one message per frame on each output topic, vehicle classes and their
-//! AP, vehicles that keep their track id, the scene's Lanelet2 map scoring as its GridMap, and two runs that record the same
-//! bytes.
+//! AP, vehicles that keep their track id, the scene's Lanelet2 map scoring as its GridMap, two runs that record the same
+//! bytes, and weights with a camera stream fusing the bag's camera.
 
 use crate::support;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use burn::module::Module;
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::boxes::VehicleClass;
 use interaction_transformer::frontend::MapSource;
-use interaction_transformer::inference::{default_device, TrainedModel};
+use interaction_transformer::inference::{default_device, TrainedModel, CONFIG_FILE, WEIGHTS_FILE};
 use interaction_transformer::map::{Lanelet2Options, MapRaster};
 use interaction_transformer::metrics::AtRecall;
+use interaction_transformer::model::{try_init_seeded, ModelDescription};
 use interaction_transformer::pipeline::object_uuid;
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
+use interaction_transformer::replay::cameras_of_bags;
 use interaction_transformer::replay::harness::{self, HarnessOptions, HarnessSummary};
 use interaction_transformer::ros::msgs::autoware_perception_msgs::{
     PredictedObjects, TrackedObjects,
@@ -28,6 +31,7 @@ use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 use interaction_transformer::ros::msgs::RosMessage;
 use interaction_transformer::sim::{lanelet2_xml, World};
 use support::repo_root;
+use support::tiny::tiny_camera_model;
 
 /// The floor the committed weights must keep on `bags/sim_test_20001` (its frames include the
 /// first ones, whose sweep history is still filling up): at the Table I association IoU of
@@ -321,4 +325,72 @@ fn two_replays_record_the_same_bytes() {
         "actors, objects, tracked objects and markers"
     );
     assert_eq!(runs[0], runs[1]);
+}
+
+/// Weights with a camera stream (untrained, tiny) for the committed weights' BEV input, written
+/// as `itx train` writes a weights folder. Every detection is kept (score threshold 0), so the
+/// untrained head's scores, which the camera moves, reach the published actors.
+fn camera_weights(dir: &Path) -> ModelDescription {
+    let perception = model().config().perception.clone();
+    let mut model = tiny_camera_model(perception.bev.clone());
+    model.detector.decode.score_threshold = 0.0;
+    let description = ModelDescription { model, perception };
+    let device = default_device();
+    let net = try_init_seeded(&device, 5, || description.model.init(&device)).unwrap();
+    std::fs::write(
+        dir.join(CONFIG_FILE),
+        serde_json::to_string(&description).unwrap(),
+    )
+    .unwrap();
+    net.save_file(dir.join(WEIGHTS_FILE)).unwrap();
+    description
+}
+
+#[test]
+fn weights_with_a_camera_stream_fuse_the_bags_camera_and_run_without_it() {
+    let weights = tempfile::tempdir().unwrap();
+    let description = camera_weights(weights.path());
+    let source = bag("sim_test_20001");
+    let cameras = cameras_of_bags(std::slice::from_ref(&source)).unwrap();
+    assert_eq!(cameras, vec!["/camera_front".to_owned()]);
+    let replay_with = |cameras: Vec<String>| {
+        let model = TrainedModel::load(weights.path(), &default_device()).unwrap();
+        let config = PipelineConfig {
+            cameras,
+            ..PipelineConfig::lidar_only(description.perception.clone())
+        };
+        let mut pipeline = Pipeline::new(config, Some(Box::new(model))).unwrap();
+        let out = tempfile::tempdir().unwrap();
+        let options = HarnessOptions {
+            record: Some(out.path().join("outputs")),
+            ..HarnessOptions::default()
+        };
+        let summary = harness::run(&[source.clone()], &mut pipeline, &options, None).unwrap();
+        let digest = outputs_digest(&recorded(&out.path().join("outputs")));
+        (summary, digest)
+    };
+    let (fused, fused_digest) = replay_with(cameras);
+    let (lidar, lidar_digest) = replay_with(Vec::new());
+    println!("{fused}");
+    assert_eq!(fused.prediction_errors, 0);
+    assert!(
+        fused.actors_published > 0,
+        "the untrained head's boxes are published"
+    );
+    assert_eq!(fused.frames_fused + fused.frames_lidar_only, fused.frames);
+    // The 10 Hz camera is within the 50 ms tolerance of every 20 Hz sweep from its first image.
+    assert!(
+        fused.frames_fused * 10 >= fused.frames * 8,
+        "{} of {} frames fused",
+        fused.frames_fused,
+        fused.frames
+    );
+    assert_eq!(
+        (lidar.frames_fused, lidar.frames_lidar_only),
+        (0, lidar.frames)
+    );
+    assert_ne!(
+        fused_digest, lidar_digest,
+        "the camera changed what was published"
+    );
 }

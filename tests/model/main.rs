@@ -5,6 +5,7 @@
 mod support;
 
 mod ablation;
+mod camera_fusion;
 mod convolution;
 mod detector;
 mod detector_training;

@@ -26,7 +26,7 @@ use interaction_transformer::ros::msgs::interaction_transformer_msgs::{
 use interaction_transformer::sim::{SceneDraw, SimConfig};
 use interaction_transformer::train::{self, RunOptions, TrainConfig, TrainParams};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use support::tiny::{tiny_model, tiny_perception};
+use support::tiny::{tiny_camera_model, tiny_model, tiny_perception};
 
 fn scene() -> SimConfig {
     SimConfig {
@@ -225,7 +225,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
         cols,
         data: examples[0].bev.to_dense(),
     };
-    let inference = trained.infer(&frame, &flex).unwrap();
+    let inference = trained.infer(&frame, &[], &flex).unwrap();
     let actors = &inference.actors;
     assert!(!actors.is_empty());
     for truth in &examples[0].labels {
@@ -243,10 +243,13 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
     let path = dir.path().join("net.bpk");
     trained.clone().save_file(&path).unwrap();
     let fresh = try_init_seeded(&flex, 2, || config.init(&flex)).unwrap();
-    assert_ne!(fresh.infer(&frame, &flex).unwrap().actors, inference.actors);
+    assert_ne!(
+        fresh.infer(&frame, &[], &flex).unwrap().actors,
+        inference.actors
+    );
     let loaded = fresh.try_load_file(&path).unwrap();
     assert_eq!(
-        loaded.infer(&frame, &flex).unwrap().actors,
+        loaded.infer(&frame, &[], &flex).unwrap().actors,
         inference.actors
     );
 
@@ -255,7 +258,7 @@ fn simulated_frames_train_end_to_end_and_reload_exactly() {
         data: vec![0.0; 10],
         ..frame
     };
-    assert!(trained.infer(&short, &flex).is_err());
+    assert!(trained.infer(&short, &[], &flex).is_err());
 }
 
 fn tiny_train_config(steps: usize) -> TrainConfig {
@@ -396,6 +399,29 @@ fn the_benchmark_times_every_stage_of_two_frames() {
     assert!(flops(20) > 2 * flops(10));
     config.actors = 0;
     assert!(interaction_transformer::bench::run(&config, &default_device()).is_err());
+}
+
+#[test]
+fn the_benchmark_fuses_the_scenes_camera_for_a_model_with_an_image_stream() {
+    let perception = tiny_perception();
+    let mut config = interaction_transformer::bench::BenchConfig::new(
+        tiny_camera_model(perception.bev.clone()),
+        perception,
+    );
+    config.frames = 1;
+    config.actors = 5;
+    config.scene = scene();
+    let report = interaction_transformer::bench::run(&config, &default_device()).unwrap();
+    println!("{report}");
+    assert_eq!(report.cameras_fused, 1, "{report}");
+    let detector = &config.model.detector;
+    let stream = detector.image.as_ref().unwrap();
+    assert_eq!(report.image_flops, detector.image_flops(stream.input_hw()));
+    let grid = &config.model.bev.grid;
+    assert_eq!(
+        report.detector_flops,
+        detector.flops([grid.rows(), grid.cols()]) + report.image_flops
+    );
 }
 
 #[test]

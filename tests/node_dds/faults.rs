@@ -18,9 +18,10 @@ use interaction_transformer::ros::msgs::tf2_msgs::TFMessage;
 use interaction_transformer::ros::msgs::RosMessage;
 
 use interaction_transformer::frontend::BevFrame;
-use interaction_transformer::model::ActorForecast;
 use interaction_transformer::node::NodeError;
-use interaction_transformer::pipeline::{ActorPredictor, CameraSnapshot, PredictError};
+use interaction_transformer::pipeline::{
+    ActorPredictor, CameraSnapshot, ModelAnswer, PredictError,
+};
 use interaction_transformer::ros::msgs::interaction_transformer_msgs::PredictedActors;
 
 use crate::fixtures::{
@@ -175,10 +176,10 @@ impl ActorPredictor for PanicsOnThirdCall {
         &mut self,
         _frame: &BevFrame<'_>,
         _cameras: &[CameraSnapshot<'_>],
-    ) -> Result<Vec<ActorForecast>, PredictError> {
+    ) -> Result<ModelAnswer, PredictError> {
         self.0 += 1;
         assert!(self.0 < 3, "a bug in the model");
-        Ok(Vec::new())
+        Ok(ModelAnswer::default())
     }
 }
 
@@ -227,13 +228,13 @@ impl ActorPredictor for StallsOnFirstCall {
         &mut self,
         frame: &BevFrame<'_>,
         _cameras: &[CameraSnapshot<'_>],
-    ) -> Result<Vec<ActorForecast>, PredictError> {
+    ) -> Result<ModelAnswer, PredictError> {
         let mut calls = self.map_used.lock().unwrap();
         if calls.is_empty() {
             std::thread::sleep(self.stall);
         }
         calls.push(frame.map_used);
-        Ok(Vec::new())
+        Ok(ModelAnswer::default())
     }
 }
 

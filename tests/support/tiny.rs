@@ -4,6 +4,7 @@ use interaction_transformer::bev::{BevGeometry, VoxelizerConfig};
 use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::model::bev_backbone::BevBackboneConfig;
 use interaction_transformer::model::detection_targets::TargetConfig;
+use interaction_transformer::model::image_stream::ImageStreamConfig;
 use interaction_transformer::model::network::ModelConfig;
 use interaction_transformer::model::prediction::{
     InteractionConfig, InteractionTransformerConfig, PredictorConfig, SecondStageConfig,
@@ -51,6 +52,20 @@ pub fn tiny_model(bev: VoxelizerConfig) -> ModelConfig {
         )))
         .with_d_hidden(16);
     ModelConfig::new(bev, detector, predictor)
+}
+
+/// [`tiny_model`] with a camera stream: a ResNet-18 of base width 4 on 64 × 48 px images, an
+/// 8-channel FPN, fused into the BEV features.
+pub fn tiny_camera_model(bev: VoxelizerConfig) -> ModelConfig {
+    let mut config = tiny_model(bev);
+    config.detector = config.detector.with_image(Some(
+        ImageStreamConfig::new()
+            .with_base_width(4)
+            .with_output_channels(8)
+            .with_input_width_px(64)
+            .with_input_height_px(48),
+    ));
+    config
 }
 
 /// `steps` steps of two frames on two one-frame training scenes (one validation scene), the
