@@ -236,7 +236,8 @@ enum Command {
     },
     /// Time a whole frame (voxelize → detector → Interaction Transformer) on a simulated scene.
     Bench {
-        /// Parameter set: `compact` or `paper` (`params/<config>.param.yaml`).
+        /// Parameter set: `compact` or `paper` (`params/<config>.param.yaml`), or a parameter
+        /// file (`model.camera` there adds a camera stream to the compact preset).
         #[arg(long, default_value = "compact")]
         config: String,
         /// Timed frames.
@@ -266,6 +267,10 @@ enum Command {
         /// a stack without one.
         #[arg(long, conflicts_with = "lanelet2")]
         no_map: bool,
+        /// With `--bags`: leave the bags' cameras out (LiDAR and map only). Without it, weights
+        /// with an image stream fuse every camera a bag holds.
+        #[arg(long, requires = "bags")]
+        no_cameras: bool,
         #[command(flatten)]
         map_file: MapFileArgs,
         /// With `--split`: build each scene's frames with its roads written as a Lanelet2 map
@@ -1000,11 +1005,17 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             frames,
             actors,
         } => {
-            if !["compact", "paper"].contains(&config.as_str()) {
-                return Err(format!("--config {config}: expected compact or paper").into());
-            }
-            let params =
-                TrainConfig::from_file(&PathBuf::from(format!("params/{config}.param.yaml")))?;
+            let path = match config.as_str() {
+                "compact" | "paper" => PathBuf::from(format!("params/{config}.param.yaml")),
+                file if file.ends_with(".yaml") => PathBuf::from(file),
+                _ => {
+                    return Err(format!(
+                        "--config {config}: expected compact, paper or a .param.yaml file"
+                    )
+                    .into())
+                }
+            };
+            let params = TrainConfig::from_file(&path)?;
             let description = params.description;
             let mut bench_config = BenchConfig::new(description.model, description.perception);
             bench_config.frames = frames;
@@ -1017,6 +1028,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             bags,
             fov_deg,
             no_map,
+            no_cameras,
             map_file,
             lanelet2_maps,
             params,
@@ -1043,7 +1055,17 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 } else {
                     MapSource::Messages
                 };
+                let cameras = if no_cameras || !model.inference_net().has_image_stream() {
+                    Vec::new()
+                } else {
+                    let mut all = Vec::new();
+                    for source in &bags {
+                        all.extend(sources::bags_of(source)?);
+                    }
+                    replay::cameras_of_bags(&all)?
+                };
                 let config = PipelineConfig {
+                    cameras,
                     map: map_file.source(without)?,
                     tracker,
                     ..PipelineConfig::lidar_only(model.config().perception.clone())

@@ -29,14 +29,19 @@ impl CameraImage {
         chw
     }
 
-    /// [`Self::to_chw_f32`] of the image resized to `width_px` × `height_px` (bilinear, as
-    /// the image stream is trained on); the image as it is when it already has that size.
+    /// [`Self::to_chw_f32`] of the image resized to `width_px` × `height_px` (a triangle
+    /// filter: bilinear, widened to average when shrinking); the image as it is when it already
+    /// has that size.
     pub fn resized_chw_f32(&self, [width_px, height_px]: [u32; 2]) -> Vec<f32> {
         if [self.width, self.height] == [width_px, height_px] {
             return self.to_chw_f32();
         }
-        let Some(source) = image::RgbImage::from_raw(self.width, self.height, self.rgb.clone())
-        else {
+        let source = image::ImageBuffer::<image::Rgb<u8>, &[u8]>::from_raw(
+            self.width,
+            self.height,
+            &self.rgb,
+        );
+        let Some(source) = source else {
             // A decoder's output always fills `width × height × 3`; keep the model's input size.
             return vec![0.0; 3 * width_px as usize * height_px as usize];
         };

@@ -38,7 +38,7 @@ use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
 use crate::model::{try_init_seeded, ModelDescription};
 use crate::sim::{SceneDraw, SimConfig, Split};
 pub use frozen::{FrozenDetector, MAX_CACHE_BYTES};
-pub use params::{ModelParams, ModelPreset, TrainParams};
+pub use params::{CameraStreamParams, ModelParams, ModelPreset, TrainParams};
 pub use validation::ValidationReport;
 
 /// Largest `state.json` read [bytes].

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::dataset::{Augmentation, FrameSelection};
+use crate::model::image_stream::ImageStreamConfig;
 use crate::model::network::ModelConfig;
 use crate::sim::{SensorDraw, VehicleSizes, WorldConfig};
 
@@ -33,6 +34,35 @@ pub struct ModelParams {
     /// model's last stage uses the one chosen on val-interact, `docs/results.md`).
     pub collision_weight: f32,
     pub max_actors_per_sample: usize,
+    /// The detector's camera stream (paper §III-B); `None`: the preset's (none for
+    /// `compact`, the full ResNet-18 on 800 × 450 px images for `paper`).
+    pub camera: Option<CameraStreamParams>,
+}
+
+/// `model.camera:` the image stream's input size and widths.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraStreamParams {
+    /// Every image is resized to this many pixels across, and its calibration with it.
+    pub input_width_px: u32,
+    pub input_height_px: u32,
+    /// Width of the ResNet-18's first stage (each later stage doubles it; torchvision's: 64).
+    pub base_width: usize,
+    /// Channels of the FPN's output, fused into the BEV features.
+    pub output_channels: usize,
+}
+
+impl Default for CameraStreamParams {
+    /// The paper's stream: ResNet-18 at full width, 800 × 450 px.
+    fn default() -> Self {
+        let stream = ImageStreamConfig::new();
+        Self {
+            input_width_px: stream.input_width_px,
+            input_height_px: stream.input_height_px,
+            base_width: stream.base_width,
+            output_channels: stream.output_channels,
+        }
+    }
 }
 
 impl Default for ModelParams {
@@ -43,6 +73,7 @@ impl Default for ModelParams {
             box_weight: 1.0,
             collision_weight: 1.0,
             max_actors_per_sample: 128,
+            camera: None,
         }
     }
 }
@@ -55,6 +86,15 @@ impl ModelParams {
             ModelPreset::Compact => ModelConfig::compact(bev),
             ModelPreset::Paper => ModelConfig::paper(bev),
         };
+        if let Some(camera) = &self.camera {
+            config.detector = config.detector.with_image(Some(
+                ImageStreamConfig::new()
+                    .with_input_width_px(camera.input_width_px)
+                    .with_input_height_px(camera.input_height_px)
+                    .with_base_width(camera.base_width)
+                    .with_output_channels(camera.output_channels),
+            ));
+        }
         config.detector.loss.box_weight = self.box_weight;
         config.prediction_loss.collision_weight = self.collision_weight;
         config
@@ -214,5 +254,26 @@ mod tests {
             .set_override("train.frame_selection:=blocked")
             .unwrap();
         assert!(read_sections(&params).is_err());
+    }
+
+    #[test]
+    fn a_camera_stream_is_added_to_the_compact_preset_by_its_keys() {
+        let mut params = RosParams::default();
+        let (perception, model, _) = read_sections(&params).unwrap();
+        assert!(model.model_config(&perception).detector.image.is_none());
+        params
+            .set_override("model.camera.input_width_px:=320")
+            .unwrap();
+        params.set_override("model.camera.base_width:=16").unwrap();
+        let (perception, model, _) = read_sections(&params).unwrap();
+        let stream = model.model_config(&perception).detector.image.unwrap();
+        assert_eq!(
+            (stream.input_hw(), stream.base_width, stream.output_channels),
+            ([450, 320], 16, 64),
+            "unset keys keep the paper's values"
+        );
+        params.set_override("model.camera.width_px:=320").unwrap();
+        let err = read_sections(&params).unwrap_err().to_string();
+        assert!(err.contains("width_px"), "{err}");
     }
 }

@@ -365,7 +365,8 @@ fn weights_with_a_camera_stream_fuse_the_bags_camera_and_run_without_it() {
             record: Some(out.path().join("outputs")),
             ..HarnessOptions::default()
         };
-        let summary = harness::run(&[source.clone()], &mut pipeline, &options, None).unwrap();
+        let summary =
+            harness::run(std::slice::from_ref(&source), &mut pipeline, &options, None).unwrap();
         let digest = outputs_digest(&recorded(&out.path().join("outputs")));
         (summary, digest)
     };
