@@ -22,7 +22,10 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::bev::BevTensor;
-use crate::dataset::{scene_samples, DataError, ExampleBuilder, FrameSelection, FrameSelector};
+use crate::dataset::{
+    scene_samples, DataError, ExampleBuilder, ExampleCamera, FrameSelection, FrameSelector,
+    SampleFrame,
+};
 use crate::frontend::MapSource;
 use crate::inference::TrainedModel;
 use crate::map::{Lanelet2Options, MapRaster};
@@ -83,6 +86,9 @@ pub struct SplitEval {
     pub frames_per_scene: usize,
     /// Which map the frames are built with.
     pub map: SceneMap,
+    /// Render and fuse the front camera (for a model with a camera stream); false: LiDAR and
+    /// map only, as with the camera missing.
+    pub cameras: bool,
     pub metrics: EvalConfig,
     /// How the actors are tracked across a scene's frames, and how the tracks of non-interact
     /// splits are scored.
@@ -97,6 +103,7 @@ impl Default for SplitEval {
             scenes: 10,
             frames_per_scene: 10,
             map: SceneMap::GridMap,
+            cameras: true,
             metrics: EvalConfig::default(),
             tracker: TrackerConfig::default(),
             tracking: TrackingConfig::default(),
@@ -257,7 +264,7 @@ pub fn evaluate_sample(
 ) -> Result<EvaluatedFrame, EvalError> {
     let builder = ExampleBuilder::new(model.config().perception.clone())?;
     let input = builder.frame(sample)?;
-    let mut scored = shared_detector_frame(&[model], &input.bev, &input.ground_truth, seed, frame)?;
+    let mut scored = shared_detector_frame(&[model], &input, seed, frame)?;
     let (_, eval, times) = scored.remove(0);
     Ok(EvaluatedFrame {
         bev: input.bev,
@@ -266,15 +273,17 @@ pub fn evaluate_sample(
     })
 }
 
-/// The first model's detections on `bev`, and each model's prediction stage run on them:
-/// its forecasts, and them scored against `ground_truth`.
+/// The first model's detections on `input` (its BEV tensor, and its camera if it has one),
+/// and each model's prediction stage run on them: its forecasts, and them scored against its
+/// ground truth.
 fn shared_detector_frame(
     models: &[&TrainedModel],
-    bev: &BevTensor,
-    ground_truth: &[EvalActor],
+    input: &SampleFrame,
     seed: u64,
     frame: usize,
 ) -> Result<Vec<(Vec<ActorForecast>, FrameEval, StageTimes)>, EvalError> {
+    let (bev, ground_truth) = (&input.bev, &input.ground_truth);
+    let cameras: Vec<_> = input.camera.iter().map(ExampleCamera::frame).collect();
     let model_error = |source| EvalError::Model {
         seed,
         frame,
@@ -283,7 +292,7 @@ fn shared_detector_frame(
     let detector = models[0];
     let found = detector
         .inference_net()
-        .detect_frame(bev, &[], detector.device())
+        .detect_frame(bev, &cameras, detector.device())
         .map_err(model_error)?;
     models
         .iter()
@@ -343,6 +352,15 @@ pub fn evaluate_shared_detector(
     if options.map == SceneMap::Without {
         builder = builder.without_map();
     }
+    let stream = first
+        .model
+        .detector
+        .image
+        .as_ref()
+        .filter(|_| options.cameras);
+    if let Some(stream) = stream {
+        builder = builder.with_camera([stream.input_width_px, stream.input_height_px]);
+    }
     let template = TrainConfig::of_model(models[0])
         .map_err(Box::new)?
         .scene_template(options.frames_per_scene);
@@ -384,8 +402,7 @@ pub fn evaluate_shared_detector(
         }
         let mut score = |(index, sample): (usize, TrainingSample)| -> Result<(), EvalError> {
             let input = builder.frame(&sample)?;
-            let scored =
-                shared_detector_frame(models, &input.bev, &input.ground_truth, seed, index)?;
+            let scored = shared_detector_frame(models, &input, seed, index)?;
             for ((actors, eval, times), ((evaluator, time), (tracker, tracking))) in
                 scored.into_iter().zip(
                     evaluators
@@ -416,7 +433,8 @@ pub fn evaluate_shared_detector(
             Ok(())
         };
         let mut selector = FrameSelector::new(selection);
-        for sample in scene_samples(&template, seed, options.frames_per_scene)? {
+        let with_camera = stream.is_some();
+        for sample in scene_samples(&template, seed, options.frames_per_scene, with_camera)? {
             selector
                 .push(sample?)
                 .into_iter()

@@ -267,9 +267,9 @@ enum Command {
         /// a stack without one.
         #[arg(long, conflicts_with = "lanelet2")]
         no_map: bool,
-        /// With `--bags`: leave the bags' cameras out (LiDAR and map only). Without it, weights
-        /// with an image stream fuse every camera a bag holds.
-        #[arg(long, requires = "bags")]
+        /// Leave the cameras out (LiDAR and map only), as with the camera missing. Without it,
+        /// weights with an image stream fuse every camera a bag holds, or a scene's front camera.
+        #[arg(long)]
         no_cameras: bool,
         #[command(flatten)]
         map_file: MapFileArgs,
@@ -1107,6 +1107,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     _ => SceneMap::GridMap,
                 },
                 tracker,
+                cameras: !no_cameras,
                 ..SplitEval::default()
             };
             options.metrics.region = region;

@@ -283,7 +283,7 @@ pub fn render_scene(
         .map_err(|e| RenderError::Options(e.to_string()))?
         .scene_template(options.frames);
     let mut written = Vec::new();
-    for (index, sample) in scene_samples(&template, seed, options.frames)?.enumerate() {
+    for (index, sample) in scene_samples(&template, seed, options.frames, false)?.enumerate() {
         let sample = sample?;
         let images = models
             .iter()

@@ -29,30 +29,30 @@ impl CameraImage {
         chw
     }
 
-    /// [`Self::to_chw_f32`] of the image resized to `width_px` × `height_px` (a triangle
-    /// filter: bilinear, widened to average when shrinking); the image as it is when it already
-    /// has that size.
-    pub fn resized_chw_f32(&self, [width_px, height_px]: [u32; 2]) -> Vec<f32> {
-        if [self.width, self.height] == [width_px, height_px] {
-            return self.to_chw_f32();
-        }
+    /// The image resized to `width_px` × `height_px` (a triangle filter: bilinear, widened to
+    /// average when shrinking); a copy when it already has that size.
+    pub fn resized(&self, [width_px, height_px]: [u32; 2]) -> Self {
         let source = image::ImageBuffer::<image::Rgb<u8>, &[u8]>::from_raw(
             self.width,
             self.height,
             &self.rgb,
         );
-        let Some(source) = source else {
-            // A decoder's output always fills `width × height × 3`; keep the model's input size.
-            return vec![0.0; 3 * width_px as usize * height_px as usize];
+        let rgb = match source {
+            _ if [self.width, self.height] == [width_px, height_px] => self.rgb.clone(),
+            Some(source) => {
+                image::imageops::resize(&source, width_px, height_px, FilterType::Triangle)
+                    .into_raw()
+            }
+            // A decoder's output always fills `width × height × 3`; keep the requested size.
+            None => vec![0; 3 * width_px as usize * height_px as usize],
         };
-        let resized = image::imageops::resize(&source, width_px, height_px, FilterType::Triangle);
         Self {
+            stamp_ns: self.stamp_ns,
+            frame_id: self.frame_id.clone(),
             width: width_px,
             height: height_px,
-            rgb: resized.into_raw(),
-            ..Self::default()
+            rgb,
         }
-        .to_chw_f32()
     }
 }
 
@@ -191,8 +191,8 @@ mod tests {
             rgb,
             ..CameraImage::default()
         };
-        assert_eq!(image.resized_chw_f32([4, 2]), image.to_chw_f32());
-        let half = image.resized_chw_f32([2, 1]);
+        assert_eq!(image.resized([4, 2]), image);
+        let half = image.resized([2, 1]).to_chw_f32();
         assert_eq!(half.len(), 6);
         // Planes R, G, B of the 2 × 1 result: red on the left, blue on the right.
         assert!(half[0] > 0.7 && half[1] < 0.3, "{half:?}");

@@ -261,6 +261,26 @@ impl CameraIntrinsics {
         })
     }
 
+    /// The calibration of this camera's images mirrored left to right (u' = W − 1 − u), for an
+    /// optical frame whose x axis is mirrored with them: cx moves, the focal lengths stay.
+    /// `None` for a distorted or rectified (R ≠ I) camera, which the mirror does not keep in
+    /// its model's form.
+    pub fn mirrored(&self) -> Option<Self> {
+        if self.distortion != Distortion::None || self.rect_from_optical != Rotation3::identity() {
+            return None;
+        }
+        let right = f64::from(self.width_px) - 1.0;
+        let (mut k, mut p) = (self.k, self.p);
+        k[(0, 2)] = right - k[(0, 2)];
+        p[(0, 2)] = right - p[(0, 2)];
+        p[(0, 3)] = -p[(0, 3)];
+        Some(Self {
+            k,
+            p,
+            ..self.clone()
+        })
+    }
+
     /// The camera's optical frame.
     pub fn frame_id(&self) -> &str {
         &self.frame_id
@@ -441,6 +461,20 @@ mod tests {
             assert!((rect.x - ((full_rect.x + 0.5) / 2.0 - 0.5)).abs() < 1e-9);
         }
         assert!(camera.resized([0, 240]).is_none());
+    }
+
+    #[test]
+    fn a_mirrored_calibration_projects_the_mirrored_point_to_the_mirrored_pixel() {
+        let camera = intrinsics("", &[]);
+        let mirrored = camera.mirrored().expect("an ideal pinhole mirrors");
+        for point in [[1.0, 0.5, 10.0], [-2.0, 1.0, 6.0]] {
+            let uv = camera.project_raw(&Point3::from(point)).unwrap();
+            let [x, y, z] = point;
+            assert_projects(&mirrored, [-x, y, z], [639.0 - uv.x, uv.y]);
+        }
+        assert!(intrinsics("plumb_bob", &[-0.2, 0.05, 0.001, -0.002, 0.0])
+            .mirrored()
+            .is_none());
     }
 
     #[test]

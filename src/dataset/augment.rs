@@ -8,12 +8,19 @@
 //! The paper trains on one sensor with a map in every frame (§IV); these are ours, for the
 //! real-sensor gap (`docs/results.md`).
 
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+
+use super::examples::ExampleCamera;
 
 use crate::bev::VoxelizerConfig;
 use crate::config::ConfigError;
 use crate::model::labels::ActorLabel;
+
+/// Largest camera mounting jitter accepted [deg], [m].
+const MAX_CAMERA_JITTER_DEG: f64 = 10.0;
+const MAX_CAMERA_JITTER_M: f64 = 1.0;
 
 /// `train.augment:` section: each augmentation's probability per example, and its extent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,6 +46,13 @@ pub struct Augmentation {
     /// camera); labels centred outside it are dropped.
     pub fov_crop: f64,
     pub fov_crop_deg: f64,
+    /// The example's camera removed: the same weights must run LiDAR + map only when a camera
+    /// is missing or late (its images are already up to a camera period older than the sweep).
+    pub camera_dropout: f64,
+    /// The camera's mounting perturbed by a rotation of up to this much about each axis [deg]
+    /// and a shift of up to `camera_jitter_m` along each [m], uniformly: calibration error.
+    pub camera_jitter_deg: f64,
+    pub camera_jitter_m: f64,
 }
 
 impl Default for Augmentation {
@@ -52,6 +66,9 @@ impl Default for Augmentation {
             cell_dropout_max_rate: 0.5,
             fov_crop: 0.0,
             fov_crop_deg: 90.0,
+            camera_dropout: 0.0,
+            camera_jitter_deg: 0.0,
+            camera_jitter_m: 0.0,
         }
     }
 }
@@ -67,6 +84,7 @@ impl Augmentation {
             ("single_sweep", self.single_sweep),
             ("cell_dropout", self.cell_dropout),
             ("fov_crop", self.fov_crop),
+            ("camera_dropout", self.camera_dropout),
         ] {
             if !(0.0..=1.0).contains(&p) {
                 return bad(&format!(
@@ -79,6 +97,16 @@ impl Augmentation {
         }
         if !(self.fov_crop_deg > 0.0 && self.fov_crop_deg < 360.0) {
             return bad("fov_crop_deg must be in (0, 360)");
+        }
+        if !(0.0..=MAX_CAMERA_JITTER_DEG).contains(&self.camera_jitter_deg) {
+            return bad(&format!(
+                "camera_jitter_deg must be in [0, {MAX_CAMERA_JITTER_DEG}]"
+            ));
+        }
+        if !(0.0..=MAX_CAMERA_JITTER_M).contains(&self.camera_jitter_m) {
+            return bad(&format!(
+                "camera_jitter_m must be in [0, {MAX_CAMERA_JITTER_M}]"
+            ));
         }
         if self.lateral_flip > 0.0 && bev.grid.y_min_m != -bev.grid.y_max_m {
             return bad("lateral_flip needs bev.grid.y_min_m = -bev.grid.y_max_m");
@@ -98,18 +126,23 @@ impl Augmentation {
             self.single_sweep,
             self.cell_dropout,
             self.fov_crop,
+            self.camera_dropout,
+            self.camera_jitter_deg,
+            self.camera_jitter_m,
         ]
         .iter()
         .any(|&p| p > 0.0)
     }
 
     /// Augments one example in place: `bev` is its dense `[C, H, W]` tensor laid out as `config`
-    /// says, `labels` in `base_link`.
+    /// says, `labels` in `base_link`, `camera` its camera if it has one (mirrored with a flip,
+    /// or dropped when it cannot be).
     pub fn apply(
         &self,
         config: &VoxelizerConfig,
         bev: &mut [f32],
         labels: &mut Vec<ActorLabel>,
+        camera: &mut Option<ExampleCamera>,
         rng: &mut impl Rng,
     ) {
         let layout = Layout::of(config);
@@ -159,6 +192,7 @@ impl Augmentation {
             labels.retain(|l| !outside(l.bbox.x_m, l.bbox.y_m));
         }
         if rng.random_bool(self.lateral_flip) {
+            *camera = camera.take().and_then(|c| mirrored(&c));
             for row in bev.chunks_exact_mut(layout.cols) {
                 row.reverse();
             }
@@ -171,7 +205,72 @@ impl Augmentation {
                 }
             }
         }
+        // Drawn only for an example with a camera, so LiDAR-only recipes keep their streams.
+        if camera.is_some() {
+            if rng.random_bool(self.camera_dropout) {
+                *camera = None;
+            } else if let Some(c) = camera.as_mut() {
+                self.jitter(c, rng);
+            }
+        }
     }
+
+    /// Perturbs `camera`'s mounting by the configured jitter (nothing drawn without one).
+    fn jitter(&self, camera: &mut ExampleCamera, rng: &mut impl Rng) {
+        if self.camera_jitter_deg == 0.0 && self.camera_jitter_m == 0.0 {
+            return;
+        }
+        let mut draw = |extent: f64| {
+            Vector3::from_fn(|_, _| {
+                if extent > 0.0 {
+                    rng.random_range(-extent..=extent)
+                } else {
+                    0.0
+                }
+            })
+        };
+        let rotation = draw(self.camera_jitter_deg.to_radians());
+        let shift = draw(self.camera_jitter_m);
+        let base_from_true_base = Isometry3::new(shift, rotation);
+        camera.camera_from_base *= base_from_true_base;
+    }
+}
+
+/// `camera` for the example mirrored about `base_link`'s x axis (y → −y): the image mirrored
+/// left to right, its optical x axis with it, and its calibration; `None` when the calibration
+/// cannot be mirrored.
+fn mirrored(camera: &ExampleCamera) -> Option<ExampleCamera> {
+    let intrinsics = camera.intrinsics.mirrored()?;
+    let mut image = camera.image.clone();
+    let width = image.width as usize;
+    for row in image.rgb.chunks_exact_mut(3 * width) {
+        for col in 0..width / 2 {
+            let (left, right) = (3 * col, 3 * (width - 1 - col));
+            for channel in 0..3 {
+                row.swap(left + channel, right + channel);
+            }
+        }
+    }
+    // camera_from_base' = M · camera_from_base · F: F mirrors base y, M optical x; both
+    // reflections together are a rotation.
+    let base_mirror = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
+    let optical_mirror = Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, 1.0));
+    let rotation = optical_mirror
+        * camera
+            .camera_from_base
+            .rotation
+            .to_rotation_matrix()
+            .matrix()
+        * base_mirror;
+    let translation = optical_mirror * camera.camera_from_base.translation.vector;
+    Some(ExampleCamera {
+        image,
+        intrinsics,
+        camera_from_base: Isometry3::from_parts(
+            Translation3::from(translation),
+            UnitQuaternion::from_matrix(&rotation),
+        ),
+    })
 }
 
 /// The tensor's shape in the terms the augmentations need.
@@ -242,8 +341,99 @@ mod tests {
             &config(),
             bev,
             labels,
+            &mut None,
             &mut rand::rngs::StdRng::seed_from_u64(0),
         );
+    }
+
+    /// A 6 × 4 px camera at (1, 0.5, 1.5) m in `base_link`, looking along x yawed 10° left.
+    fn camera() -> ExampleCamera {
+        use crate::camera::{CameraImage, CameraIntrinsics};
+        use nalgebra::Rotation3;
+        let axes = Rotation3::from_basis_unchecked(&[-Vector3::y(), -Vector3::z(), Vector3::x()]);
+        let yaw = Rotation3::from_axis_angle(&Vector3::z_axis(), 10f64.to_radians());
+        let base_from_camera = Isometry3::from_parts(
+            Translation3::new(1.0, 0.5, 1.5),
+            UnitQuaternion::from_rotation_matrix(&(yaw * axes)),
+        );
+        ExampleCamera {
+            image: CameraImage {
+                width: 6,
+                height: 4,
+                rgb: (0..72).collect(),
+                ..CameraImage::default()
+            },
+            intrinsics: CameraIntrinsics::pinhole("cam", [6, 4], [3.0, 3.0], [2.4, 1.5]).unwrap(),
+            camera_from_base: base_from_camera.inverse(),
+        }
+    }
+
+    /// Where `camera` sees `base_point` [px], if it does.
+    fn pixel(camera: &ExampleCamera, base_point: [f64; 3]) -> Option<[f64; 2]> {
+        let optical = camera.camera_from_base * nalgebra::Point3::from(base_point);
+        camera
+            .intrinsics
+            .project_raw(&optical)
+            .map(|uv| [uv.x, uv.y])
+    }
+
+    #[test]
+    fn a_flip_mirrors_the_camera_so_it_sees_the_mirrored_point_where_its_mirrored_image_shows_it() {
+        let original = camera();
+        let a = only(|a| a.lateral_flip = 1.0);
+        let mut flipped = Some(original.clone());
+        let (mut bev, mut labels) = (ones(), vec![]);
+        a.apply(
+            &config(),
+            &mut bev,
+            &mut labels,
+            &mut flipped,
+            &mut rand::rngs::StdRng::seed_from_u64(0),
+        );
+        let flipped = flipped.expect("an ideal pinhole mirrors");
+        for [x, y, z] in [[8.0, 1.0, 1.0], [6.0, -0.5, 2.0]] {
+            let [u, v] = pixel(&original, [x, y, z]).expect("in view");
+            let [u_f, v_f] = pixel(&flipped, [x, -y, z]).expect("in view after the flip");
+            assert!((u_f - (5.0 - u)).abs() < 1e-9 && (v_f - v).abs() < 1e-9);
+        }
+        // Pixel (row 1, col 0) now holds what (row 1, col 5) held.
+        let at = |c: &ExampleCamera, row: usize, col: usize| c.image.rgb[3 * (6 * row + col)];
+        assert_eq!(at(&flipped, 1, 0), at(&original, 1, 5));
+    }
+
+    #[test]
+    fn camera_dropout_removes_the_camera_and_jitter_moves_it_within_bounds() {
+        let drop = only(|a| a.camera_dropout = 1.0);
+        let mut camera_slot = Some(camera());
+        let (mut bev, mut labels) = (ones(), vec![]);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        drop.apply(&config(), &mut bev, &mut labels, &mut camera_slot, &mut rng);
+        assert!(camera_slot.is_none());
+
+        let jitter = only(|a| {
+            a.camera_jitter_deg = 2.0;
+            a.camera_jitter_m = 0.1;
+        });
+        let mut jittered = Some(camera());
+        jitter.apply(&config(), &mut bev, &mut labels, &mut jittered, &mut rng);
+        let moved = jittered.unwrap().camera_from_base.inverse();
+        let mounted = camera().camera_from_base.inverse();
+        let shift_m = (moved.translation.vector - mounted.translation.vector).norm();
+        let turn_rad = moved.rotation.angle_to(&mounted.rotation);
+        assert!(
+            shift_m > 0.0 && shift_m <= 0.1 * 3f64.sqrt() + 0.2,
+            "{shift_m}"
+        );
+        assert!(
+            turn_rad > 0.0 && turn_rad <= 2f64.to_radians() * 3f64.sqrt(),
+            "{turn_rad}"
+        );
+        assert!(Augmentation {
+            camera_jitter_deg: 20.0,
+            ..Augmentation::default()
+        }
+        .validate(&config())
+        .is_err());
     }
 
     fn ones() -> Vec<f32> {
@@ -289,13 +479,13 @@ mod tests {
         let (mut flipped, mut labels) = (bev.clone(), vec![label(1.0, 1.5, 0.3)]);
         let a = only(|a| a.lateral_flip = 1.0);
         let mut rng = rand::rngs::StdRng::seed_from_u64(0);
-        a.apply(&config(), &mut flipped, &mut labels, &mut rng);
+        a.apply(&config(), &mut flipped, &mut labels, &mut None, &mut rng);
         // Row 0 of channel 0 held columns 0..4 (y = −2..2 m): now y = +2..−2.
         assert_eq!(flipped[..4], [3.0, 2.0, 1.0, 0.0]);
         let l = &labels[0];
         assert_eq!((l.bbox.x_m, l.bbox.y_m, l.bbox.yaw_rad), (1.0, -1.5, -0.3));
         assert_eq!(l.future[0], [2.0, -2.0, -0.4]);
-        a.apply(&config(), &mut flipped, &mut labels, &mut rng);
+        a.apply(&config(), &mut flipped, &mut labels, &mut None, &mut rng);
         assert_eq!((flipped, labels), (bev, vec![label(1.0, 1.5, 0.3)]));
     }
 
@@ -319,7 +509,7 @@ mod tests {
         });
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
         for _ in 0..5 {
-            a.apply(&config(), &mut bev, &mut labels, &mut rng);
+            a.apply(&config(), &mut bev, &mut labels, &mut None, &mut rng);
         }
         let sums = channel_sums(&bev);
         assert!(sums[..4].iter().sum::<f32>() < 64.0, "{sums:?}");

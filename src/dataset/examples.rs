@@ -15,11 +15,13 @@ use thiserror::Error;
 use super::selection::{FrameSelection, FrameSelector};
 use crate::bev::{BevGeometry, BevTensor};
 use crate::boxes::BevBox;
+use crate::camera::{decode_compressed_image, CameraImage, CameraIntrinsics, ImageLimits};
 use crate::config::PerceptionConfig;
 use crate::frontend::{Frontend, FrontendError, MapSource};
 use crate::metrics::EvalActor;
 use crate::model::labels::{FUTURE_STEPS, FUTURE_STEP_S};
-use crate::model::{ActorLabel, InputFormat};
+use crate::model::network::{InteractionTransformerNet, NetError};
+use crate::model::{ActorLabel, CameraFrame, FrameCameras, InputFormat, PlannedCameras};
 use crate::ros::msgs::geometry_msgs::Quaternion;
 use crate::ros::msgs::interaction_transformer_msgs::GroundTruthActors;
 use crate::sim::{SceneDraw, SimConfig, SimError, TrainingSample, TrainingSamples};
@@ -49,6 +51,8 @@ pub enum DataError {
     BadLabel { track_id: u32 },
     #[error("a BEV tensor of {len} values is too large for 32-bit indices")]
     TooLarge { len: usize },
+    #[error("the sample's camera: {0}")]
+    Camera(String),
     #[error("{got} examples of {channels}×{rows}×{cols} BEV values expected, one has {len}")]
     BatchShape {
         got: usize,
@@ -83,6 +87,32 @@ pub struct SampleFrame {
     pub ground_truth: Vec<EvalActor>,
     /// Pose of that `base_link` in `map`.
     pub map_from_base: Isometry3<f64>,
+    /// The sample's camera, when the builder was asked for it and the sample has one.
+    pub camera: Option<ExampleCamera>,
+}
+
+/// A sample's camera as the image stream takes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExampleCamera {
+    /// At the image stream's input size.
+    pub image: CameraImage,
+    /// Calibrated for `image`.
+    pub intrinsics: CameraIntrinsics,
+    /// Maps the sample's `base_link` points into the camera's optical frame (TF at the
+    /// image's stamp, as the node places it; the image may be up to a camera period older
+    /// than the sweep).
+    pub camera_from_base: Isometry3<f64>,
+}
+
+impl ExampleCamera {
+    /// The camera as the model takes it.
+    pub fn frame(&self) -> CameraFrame<'_> {
+        CameraFrame {
+            image: &self.image,
+            intrinsics: &self.intrinsics,
+            camera_from_base: self.camera_from_base,
+        }
+    }
 }
 
 /// One model input and its labels.
@@ -92,6 +122,7 @@ pub struct Example {
     pub bev: SparseBev,
     /// In `base_link` of the sample's stamp.
     pub labels: Vec<ActorLabel>,
+    pub camera: Option<ExampleCamera>,
 }
 
 /// A BEV tensor's non-zero values and their flat indices, exactly.
@@ -161,6 +192,8 @@ pub struct ExampleBuilder {
     perception: PerceptionConfig,
     /// Where each frame's map comes from (default: the sample's GridMap).
     map: MapSource,
+    /// The image stream's input size `[width, height]` [px]: build the samples' cameras too.
+    camera_input_px: Option<[u32; 2]>,
 }
 
 impl ExampleBuilder {
@@ -172,7 +205,17 @@ impl ExampleBuilder {
         Ok(Self {
             perception,
             map: MapSource::Messages,
+            camera_input_px: None,
         })
+    }
+
+    /// Renders the simulator's front camera too and keeps it, resized to `input_px`
+    /// `[width, height]`, for an image stream of that input size.
+    pub fn with_camera(self, input_px: [u32; 2]) -> Self {
+        Self {
+            camera_input_px: Some(input_px),
+            ..self
+        }
     }
 
     /// Builds every frame as the node does with no map (zero map channels).
@@ -202,6 +245,31 @@ impl ExampleBuilder {
                 .map_err(|e| DataError::from(FrontendError::from(e)))?;
         }
         frontend.on_grid_map(&sample.map)?;
+        let camera = match (self.camera_input_px, &sample.camera) {
+            (Some(input_px), Some((info, compressed))) => {
+                let error = |e: &dyn std::fmt::Display| DataError::Camera(e.to_string());
+                let image = decode_compressed_image(compressed, &ImageLimits::default())
+                    .map_err(|e| error(&e))?;
+                let intrinsics = CameraIntrinsics::from_camera_info(info)
+                    .map_err(|e| error(&e))?
+                    .resized(input_px)
+                    .ok_or_else(|| error(&"a zero input size"))?;
+                let camera_from_base = frontend
+                    .tf()
+                    .lookup(
+                        &image.frame_id,
+                        &self.perception.sweeps.base_frame,
+                        image.stamp_ns,
+                    )
+                    .map_err(|e| error(&e))?;
+                Some(ExampleCamera {
+                    image: image.resized(input_px),
+                    intrinsics,
+                    camera_from_base,
+                })
+            }
+            _ => None,
+        };
         let (last, earlier) = sample.sweeps.split_last().ok_or(DataError::NoSweep {
             stamp_ns: sample.stamp_ns,
         })?;
@@ -226,6 +294,7 @@ impl ExampleBuilder {
             bev,
             ground_truth,
             map_from_base,
+            camera,
         })
     }
 
@@ -238,6 +307,7 @@ impl ExampleBuilder {
         Ok(Example {
             bev,
             labels: training_labels(frame.ground_truth, &self.perception.bev.grid),
+            camera: frame.camera,
         })
     }
 
@@ -256,7 +326,10 @@ impl ExampleBuilder {
             .map(|seed| {
                 let mut selector = FrameSelector::new(selection);
                 let mut examples = Vec::new();
-                for sample in scene_samples(&scenes.scene(seed), seed, frames_per_scene)? {
+                let with_camera = self.camera_input_px.is_some();
+                let samples =
+                    scene_samples(&scenes.scene(seed), seed, frames_per_scene, with_camera)?;
+                for sample in samples {
                     for (_, kept) in selector.push(sample?) {
                         examples.push(self.example(&kept)?);
                     }
@@ -275,18 +348,19 @@ impl ExampleBuilder {
     }
 }
 
-/// The first `frames` samples of scenario `template` with its seed replaced by `seed`
-/// (without camera frames: the model reads LiDAR and map).
+/// The first `frames` samples of scenario `template` with its seed replaced by `seed`, with the
+/// front camera rendered when `with_camera`.
 pub fn scene_samples(
     template: &SimConfig,
     seed: u64,
     frames: usize,
+    with_camera: bool,
 ) -> Result<impl Iterator<Item = Result<TrainingSample, DataError>>, DataError> {
     let config = SimConfig {
         seed,
         ..template.clone()
     };
-    let samples = TrainingSamples::new(config, false).map_err(|e| DataError::sim(seed, e))?;
+    let samples = TrainingSamples::new(config, with_camera).map_err(|e| DataError::sim(seed, e))?;
     Ok(samples
         .take(frames)
         .map(move |sample| sample.map_err(|e| DataError::sim(seed, e))))
@@ -418,6 +492,61 @@ pub fn stack_with(
     device: &Device,
     mut edit: impl FnMut(&mut [f32], &mut Vec<ActorLabel>),
 ) -> Result<Batch, DataError> {
+    stack_each(examples, input, device, |_, values, labels| {
+        edit(values, labels);
+        Ok(())
+    })
+}
+
+/// [`stack_with`] for `net`, whose detector has a camera stream: `edit` may also drop or move
+/// each example's camera, and the cameras left are planned for fusion
+/// ([`InteractionTransformerNet::plan_cameras`]; `None` when none is left).
+pub fn stack_fused(
+    examples: &[&Example],
+    net: &InteractionTransformerNet,
+    device: &Device,
+    mut edit: impl FnMut(&mut [f32], &mut Vec<ActorLabel>, &mut Option<ExampleCamera>),
+) -> Result<(Batch, Option<PlannedCameras>), DataError> {
+    let input = net.input_format();
+    let [channels, rows, cols] = input.shape;
+    let fusion_error = |e: NetError| DataError::Camera(e.to_string());
+    let (mut cameras, mut heights) = (Vec::new(), Vec::new());
+    let batch = stack_each(examples, &input, device, |example, values, labels| {
+        let mut camera = example.camera.clone();
+        edit(values, labels, &mut camera);
+        let frame = BevTensor {
+            channels,
+            rows,
+            cols,
+            data: values.to_vec(),
+        };
+        heights.push(net.cell_heights(&frame).map_err(fusion_error)?);
+        cameras.push(camera);
+        Ok(())
+    })?;
+    let views: Vec<Vec<CameraFrame<'_>>> = cameras
+        .iter()
+        .map(|camera| camera.iter().map(ExampleCamera::frame).collect())
+        .collect();
+    let frames: Vec<FrameCameras<'_>> = heights
+        .iter()
+        .zip(&views)
+        .map(|(cell_heights_m, cameras)| FrameCameras {
+            cell_heights_m,
+            cameras,
+        })
+        .collect();
+    let planned = net.plan_cameras(&frames, device).map_err(fusion_error)?;
+    Ok((batch, planned))
+}
+
+/// Densifies each example, lets `each` edit its tensor and labels, then encodes it.
+fn stack_each(
+    examples: &[&Example],
+    input: &InputFormat,
+    device: &Device,
+    mut each: impl FnMut(&Example, &mut [f32], &mut Vec<ActorLabel>) -> Result<(), DataError>,
+) -> Result<Batch, DataError> {
     let [channels, rows, cols] = input.shape;
     let len = channels * rows * cols;
     if let Some(bad) = examples.iter().find(|e| e.bev.len() != len) {
@@ -435,7 +564,7 @@ pub fn stack_with(
         let start = values.len();
         example.bev.extend_dense(&mut values);
         let mut example_labels = example.labels.clone();
-        edit(&mut values[start..], &mut example_labels);
+        each(example, &mut values[start..], &mut example_labels)?;
         input.encode(&mut values[start..]);
         labels.push(example_labels);
     }

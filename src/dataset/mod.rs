@@ -8,8 +8,8 @@ pub mod selection;
 
 pub use augment::Augmentation;
 pub use examples::{
-    ground_truth_in_base, labels_in_base, scene_samples, stack, stack_with, Batch, DataError,
-    Example, ExampleBuilder, SampleFrame, SparseBev,
+    ground_truth_in_base, labels_in_base, scene_samples, stack, stack_fused, stack_with, Batch,
+    DataError, Example, ExampleBuilder, ExampleCamera, SampleFrame, SparseBev,
 };
 pub use selection::{
     interact_frames, FrameSelection, FrameSelector, InteractTrace, EVENT_WINDOW_S,

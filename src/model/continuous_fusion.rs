@@ -147,7 +147,7 @@ pub enum FusionError {
         expected: usize,
         actual: usize,
     },
-    #[error("sample {sample} has {count} cameras (1 to {MAX_CAMERAS} supported)")]
+    #[error("sample {sample} has {count} cameras (at most {MAX_CAMERAS} supported)")]
     CameraCount { sample: usize, count: usize },
     #[error(
         "sample {sample}, camera {camera}: calibrated for {calibrated:?} px, images are {image:?} px"
@@ -450,7 +450,7 @@ fn check_sample(
     {
         return Err(FusionError::NonFiniteHeight { sample: s, value });
     }
-    if !(1..=MAX_CAMERAS).contains(&sample.cameras.len()) {
+    if sample.cameras.len() > MAX_CAMERAS {
         return Err(FusionError::CameraCount {
             sample: s,
             count: sample.cameras.len(),
@@ -570,13 +570,21 @@ mod tests {
             FusionGeometry::build(&config, &grid, 1, [40, 30], &[sample]),
             Err(FusionError::ImageSize { .. })
         ));
+        // A sample whose camera is missing (camera dropout in a batch): nothing to gather.
         let blind = FusionSample {
             cell_heights_m: &heights,
             cameras: &[],
         };
+        let geometry = FusionGeometry::build(&config, &grid, 1, [40, 40], &[blind]).unwrap();
+        assert_eq!(geometry.valid_neighbours(), 0);
+        let crowd = vec![sample.cameras[0]; MAX_CAMERAS + 1];
+        let crowded = FusionSample {
+            cameras: &crowd,
+            ..blind
+        };
         assert!(matches!(
-            FusionGeometry::build(&config, &grid, 1, [40, 40], &[blind]),
-            Err(FusionError::CameraCount { count: 0, .. })
+            FusionGeometry::build(&config, &grid, 1, [40, 40], &[crowded]),
+            Err(FusionError::CameraCount { count: 17, .. })
         ));
     }
 

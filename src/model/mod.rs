@@ -31,7 +31,7 @@ use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::{Device, Tensor};
 
 pub use bev_backbone::InputFormat;
-pub use camera_input::CameraFrame;
+pub use camera_input::{CameraFrame, FrameCameras, PlannedCameras};
 pub use config::{DetectorConfig, DetectorConfigError};
 pub use continuous_fusion::{CameraView, FusionError, FusionGeometry, FusionSample, FusionTensors};
 pub use description::ModelDescription;
@@ -170,6 +170,17 @@ impl Detector {
         };
         let head = self.head.forward(features.clone()); // [B, 8, H/s, W/s]
         DetectorOutput { features, head }
+    }
+
+    /// This detector with `lidar`'s BEV stream and head, its own image stream and fusion kept:
+    /// a camera stream added to trained LiDAR + map weights of the same widths. The fusion adds
+    /// to the BEV features, so with a fresh fusion the detector starts near where `lidar` was.
+    pub fn with_lidar_parts_of(self, lidar: Detector) -> Self {
+        Self {
+            bev: lidar.bev,
+            head: lidar.head,
+            ..self
+        }
     }
 
     /// For inference: [`BevBackbone::fold_batch_norm`]. The image stream's own norms are

@@ -20,8 +20,9 @@ use burn::store::ModuleSnapshot;
 use burn::tensor::{Device, Tensor, TensorData};
 use thiserror::Error;
 
-use super::camera_input::{CameraFrame, FrameCameras};
+use super::camera_input::{CameraFrame, FrameCameras, FusionLayout, PlannedCameras};
 use super::classification_head::{ClassificationHead, ClassificationHeadConfig};
+use super::continuous_fusion::occupied_cell_heights;
 use super::detection::DecodeError;
 use super::detection_loss::DetectionLoss;
 use super::detection_targets::TargetError;
@@ -31,8 +32,8 @@ use super::prediction::{
     PredictionTargets, PredictorConfig, TrajectoryPredictor,
 };
 use super::{
-    decode_detections, ActorLabel, Detection, DetectionTargets, Detector, DetectorConfig,
-    DetectorConfigError, DetectorOutput, FusionError, InputFormat,
+    decode_detections, ActorLabel, CameraBatch, Detection, DetectionTargets, Detector,
+    DetectorConfig, DetectorConfigError, DetectorOutput, FusionError, InputFormat,
 };
 use crate::bev::{BevTensor, VoxelizerConfig};
 use crate::boxes::{BevBox, ClassProbabilities};
@@ -303,12 +304,23 @@ impl InteractionTransformerNet {
         labels: &[Vec<ActorLabel>],
         source: ActorSource,
     ) -> Result<NetLoss, NetError> {
+        self.forward_train_fused(bev, labels, source, None)
+    }
+
+    /// [`Self::forward_train`] with the batch's cameras ([`Self::plan_cameras`]) fused in.
+    pub fn forward_train_fused(
+        &self,
+        bev: Tensor<4>,
+        labels: &[Vec<ActorLabel>],
+        source: ActorSource,
+        cameras: Option<CameraBatch<'_>>,
+    ) -> Result<NetLoss, NetError> {
         self.check_input(&bev)?;
         check_labels(labels, bev.dims()[0])?;
         let device = bev.device();
         let grid = self.config.bev.grid;
         let stride = self.detector.output_stride();
-        let DetectorOutput { features, head } = self.detector.forward(bev, None);
+        let DetectorOutput { features, head } = self.detector.forward(bev, cameras);
         let targets =
             DetectionTargets::build(labels, &grid, stride, &self.config.detector.targets)?
                 .to_tensors(&device);
@@ -461,8 +473,17 @@ impl InteractionTransformerNet {
     /// The detector's output and decoded detections for `bev` `[B, C, H, W]` (encoded:
     /// [`Self::input_format`]).
     pub fn detect(&self, bev: Tensor<4>) -> Result<(DetectorOutput, Vec<Detection>), NetError> {
+        self.detect_fused(bev, None)
+    }
+
+    /// [`Self::detect`] with a batch's cameras ([`Self::plan_cameras`]) fused in.
+    pub fn detect_fused(
+        &self,
+        bev: Tensor<4>,
+        cameras: Option<CameraBatch<'_>>,
+    ) -> Result<(DetectorOutput, Vec<Detection>), NetError> {
         self.check_input(&bev)?;
-        let output = self.detector.forward(bev, None);
+        let output = self.detector.forward(bev, cameras);
         let detections = decode_detections(
             output.head.clone(),
             &self.config.bev.grid,
@@ -541,6 +562,33 @@ impl InteractionTransformerNet {
         })
     }
 
+    /// This net (with a camera stream) with `lidar`'s LiDAR + map detector parts, prediction
+    /// stage and classification head: trained weights under a new camera stream. `lidar` must
+    /// have no camera stream and this net's widths (BEV stream, head, prediction stage); loss
+    /// weights and decoding may differ, this net's are kept.
+    pub fn with_lidar_weights_of(self, lidar: Self) -> Result<Self, NetError> {
+        let (ours, theirs) = (&self.config, &lidar.config);
+        let predictor_json = |c: &ModelConfig| serde_json::to_value(&c.predictor).ok();
+        let same_widths = theirs.detector.bev == ours.detector.bev
+            && theirs.detector.head() == ours.detector.head()
+            && predictor_json(theirs).is_some()
+            && predictor_json(theirs) == predictor_json(ours);
+        if !same_widths || lidar.detector.has_image_stream() {
+            return Err(NetError::InvalidConfig(
+                "the LiDAR weights differ from this network by more than its camera stream".into(),
+            ));
+        }
+        Ok(Self {
+            detector: self.detector.with_lidar_parts_of(lidar.detector),
+            predictor: lidar.predictor,
+            classifier: lidar.classifier,
+            config: ModelConfig {
+                classification: lidar.config.classification,
+                ..self.config
+            },
+        })
+    }
+
     /// This net without its classification head (for training that changes the features the
     /// head reads).
     pub fn without_classifier(self) -> Self {
@@ -581,29 +629,33 @@ impl InteractionTransformerNet {
         self.detector.has_image_stream()
     }
 
-    /// The fusion plan of `cameras` for `frame`; `None` without an image stream or a usable
-    /// camera.
-    fn plan_cameras(
+    /// The fusion plan of each frame's cameras (a batch's, or one frame's); `None` without an
+    /// image stream, a usable camera or one that sees an occupied cell.
+    pub fn plan_cameras(
         &self,
-        frame: &BevTensor,
-        cameras: &[CameraFrame<'_>],
+        frames: &[FrameCameras<'_>],
         device: &Device,
-    ) -> Result<Option<FrameCameras>, NetError> {
+    ) -> Result<Option<PlannedCameras>, NetError> {
         let detector = &self.config.detector;
         let (Some(stream), Some(fusion)) = (&detector.image, detector.fusion()) else {
             return Ok(None);
         };
-        if cameras.is_empty() {
-            return Ok(None);
-        }
-        Ok(FrameCameras::plan(
+        let layout = FusionLayout {
+            grid: &self.config.bev.grid,
+            stream,
+            fusion: &fusion,
+            stride: self.detector.output_stride(),
+        };
+        Ok(PlannedCameras::plan(layout, frames, device)?)
+    }
+
+    /// The mean point height of each feature cell of `frame` (not yet encoded), which
+    /// [`Self::plan_cameras`] places the cameras' pixels at.
+    pub fn cell_heights(&self, frame: &BevTensor) -> Result<Vec<Option<f32>>, NetError> {
+        Ok(occupied_cell_heights(
             frame,
             &self.config.bev,
-            stream,
-            &fusion,
             self.detector.output_stride(),
-            cameras,
-            device,
         )?)
     }
 
@@ -652,10 +704,20 @@ impl InteractionTransformerNet {
             device,
         );
         self.check_input(&bev)?;
-        let planned = self.plan_cameras(frame, cameras, device)?;
+        let planned = match (cameras.is_empty(), self.has_image_stream()) {
+            (false, true) => {
+                let cell_heights_m = self.cell_heights(frame)?;
+                let frame = FrameCameras {
+                    cell_heights_m: &cell_heights_m,
+                    cameras,
+                };
+                self.plan_cameras(&[frame], device)?
+            }
+            _ => None,
+        };
         let output = self
             .detector
-            .forward(bev, planned.as_ref().map(FrameCameras::batch));
+            .forward(bev, planned.as_ref().map(PlannedCameras::batch));
         let head_values = output.head.clone().into_data(); // waits for the detector
         let detector_s = started.elapsed().as_secs_f64();
         let detections = decode_detections(
@@ -673,7 +735,7 @@ impl InteractionTransformerNet {
                 decode_s: started.elapsed().as_secs_f64() - detector_s,
                 prediction_s: 0.0,
             },
-            cameras_fused: planned.as_ref().map_or(0, FrameCameras::count),
+            cameras_fused: planned.as_ref().map_or(0, PlannedCameras::count),
         })
     }
 }

@@ -30,12 +30,14 @@ use thiserror::Error;
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::dataset::FrameSelection;
-use crate::dataset::{stack, stack_with, Augmentation, DataError, Example, ExampleBuilder};
+use crate::dataset::{
+    stack, stack_fused, stack_with, Augmentation, DataError, Example, ExampleBuilder,
+};
 use crate::files::{self, FileError};
 use crate::inference::{TrainedModel, CONFIG_FILE};
 use crate::model::network::{ActorSource, InteractionTransformerNet, ModelConfig, NetError};
 use crate::model::prediction::{PredictionLossConfig, PredictorConfig};
-use crate::model::{try_init_seeded, ModelDescription};
+use crate::model::{try_init_seeded, ModelDescription, PlannedCameras};
 use crate::sim::{SceneDraw, SimConfig, Split};
 pub use frozen::{FrozenDetector, MAX_CACHE_BYTES};
 pub use params::{CameraStreamParams, ModelParams, ModelPreset, TrainParams};
@@ -319,7 +321,10 @@ fn train_whole_network(
             "the model was configured for another BEV input than the front end's".into(),
         ));
     }
-    let builder = ExampleBuilder::new(config.description.perception.clone())?;
+    let mut builder = ExampleBuilder::new(config.description.perception.clone())?;
+    if let Some(stream) = &config.description.model.detector.image {
+        builder = builder.with_camera([stream.input_width_px, stream.input_height_px]);
+    }
     let frames = config.train.frames_per_scene;
     let data = FrameData {
         augment: config.train.augment.clone(),
@@ -359,9 +364,23 @@ fn train_whole_network(
     })?;
     if let Some(dir) = weights_dir {
         let model_path = dir.join("model.bpk");
-        model = model
+        let base_config = TrainConfig::load(&dir.join(CONFIG_FILE))?.description.model;
+        let adds_camera =
+            base_config.detector.image.is_none() && init_model.detector.image.is_some();
+        model = if adds_camera {
+            // LiDAR + map weights under a fresh camera stream: loaded into their own network,
+            // then moved over.
+            let lidar = try_init_seeded(&train_device, config.train.seed, || {
+                base_config.init(&train_device)
+            })?
             .try_load_file(&model_path)
             .map_err(|e| checkpoint_error(&model_path, format!("{e:?}")))?;
+            model.with_lidar_weights_of(lidar)?
+        } else {
+            model
+                .try_load_file(&model_path)
+                .map_err(|e| checkpoint_error(&model_path, format!("{e:?}")))?
+        };
         if init_classification.is_some() {
             eprintln!(
                 "{}: its classification head is left out (run `itx train-classifier` on the \
@@ -428,21 +447,33 @@ impl StepData for FrameData {
         train_device: &Device,
     ) -> Result<StepLoss, TrainError> {
         let examples: Vec<&Example> = indices.iter().map(|&i| &self.train[i]).collect();
-        let batch = if self.augment.is_active() {
-            let mut rng = rand::rngs::StdRng::seed_from_u64(
-                self.seed ^ (step as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03),
-            );
-            let bev = &model.config().bev;
-            stack_with(
-                &examples,
-                &model.input_format(),
-                train_device,
-                |x, labels| self.augment.apply(bev, x, labels, &mut rng),
-            )?
+        let mut rng = rand::rngs::StdRng::seed_from_u64(
+            self.seed ^ (step as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03),
+        );
+        let bev = &model.config().bev;
+        let active = self.augment.is_active();
+        let loss = if model.has_image_stream() {
+            let (batch, cameras) =
+                stack_fused(&examples, model, train_device, |x, labels, camera| {
+                    if active {
+                        self.augment.apply(bev, x, labels, camera, &mut rng);
+                    }
+                })?;
+            let cameras = cameras.as_ref().map(PlannedCameras::batch);
+            model.forward_train_fused(batch.bev, &batch.labels, source, cameras)?
         } else {
-            stack(&examples, &model.input_format(), train_device)?
+            let batch = if active {
+                stack_with(
+                    &examples,
+                    &model.input_format(),
+                    train_device,
+                    |x, labels| self.augment.apply(bev, x, labels, &mut None, &mut rng),
+                )?
+            } else {
+                stack(&examples, &model.input_format(), train_device)?
+            };
+            model.forward_train(batch.bev, &batch.labels, source)?
         };
-        let loss = model.forward_train(batch.bev, &batch.labels, source)?;
         Ok(StepLoss {
             detection: scalar(&loss.detection.total),
             prediction: scalar(&loss.prediction.total),

@@ -7,8 +7,9 @@ use std::fmt;
 use burn::tensor::Device;
 
 use super::TrainError;
-use crate::dataset::{stack, Example};
+use crate::dataset::{stack, stack_fused, Example};
 use crate::model::network::{ActorSource, InteractionTransformerNet};
+use crate::model::PlannedCameras;
 
 /// IoU at which a detection finds a label.
 const MATCH_IOU: f32 = 0.5;
@@ -46,13 +47,22 @@ pub fn validate(
     let (mut labels, mut detections, mut matched) = (0usize, 0usize, 0usize);
     let refs: Vec<&Example> = examples.iter().collect();
     for chunk in refs.chunks(batch_size.max(1)) {
-        let batch = stack(chunk, &model.input_format(), device)?;
-        let loss =
-            model.forward_train(batch.bev.clone(), &batch.labels, ActorSource::GroundTruth)?;
+        let (batch, planned) = if model.has_image_stream() {
+            stack_fused(chunk, model, device, |_, _, _| {})?
+        } else {
+            (stack(chunk, &model.input_format(), device)?, None)
+        };
+        let cameras = planned.as_ref().map(PlannedCameras::batch);
+        let loss = model.forward_train_fused(
+            batch.bev.clone(),
+            &batch.labels,
+            ActorSource::GroundTruth,
+            cameras,
+        )?;
         detection_loss += loss.detection.total.into_scalar::<f32>();
         prediction_loss += loss.prediction.total.into_scalar::<f32>();
         batches += 1;
-        let (_, found) = model.detect(batch.bev)?;
+        let (_, found) = model.detect_fused(batch.bev, cameras)?;
         for (b, truth) in batch.labels.iter().enumerate() {
             let mut taken = vec![false; truth.len()];
             labels += truth.len();

@@ -8,15 +8,16 @@ use std::time::Instant;
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
+use burn::store::ModuleSnapshot;
 use burn::tensor::Device;
 use interaction_transformer::bev::{BevGeometry, BevTensor};
 use interaction_transformer::dataset::{
-    labels_in_base, scene_samples, stack, Example, ExampleBuilder,
+    labels_in_base, scene_samples, stack, stack_fused, Example, ExampleBuilder,
 };
 use interaction_transformer::dataset::{FrameSelection, InteractTrace};
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::model::classification_head::ClassificationHeadConfig;
-use interaction_transformer::model::network::ActorSource;
+use interaction_transformer::model::network::{ActorSource, InteractionTransformerNet};
 use interaction_transformer::model::try_init_seeded;
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::geometry_msgs::{Point, Pose, Quaternion};
@@ -69,7 +70,7 @@ fn the_interact_selection_trains_on_exactly_the_frames_around_blocking_events() 
     // 20 s of traffic: seed 9 has a blocking event among its first ten frames, seed 8 none.
     let template = SimConfig::default().scene_for_samples(tiny_perception().bev.max_sweeps, 10);
     let mut trace = InteractTrace::default();
-    for sample in scene_samples(&template, 9, 10).unwrap() {
+    for sample in scene_samples(&template, 9, 10, false).unwrap() {
         trace.push(&sample.unwrap());
     }
     let kept = trace.kept();
@@ -505,4 +506,157 @@ fn detections_and_missed_labels_stay_within_the_actor_limit() {
         .forward_train(batch.bev, &batch.labels, ActorSource::Detections)
         .expect("within the limit");
     assert!(loss.total.into_scalar::<f32>().is_finite());
+}
+
+/// The image stream's weights, by name.
+fn image_weights(net: &InteractionTransformerNet) -> Vec<(String, Vec<f32>)> {
+    net.collect(None, None, false)
+        .into_iter()
+        .filter(|t| t.name.contains("detector.image."))
+        .map(|t| {
+            let values = burn::store::bridge::to_data(&t).unwrap();
+            (t.name.clone(), values.try_to_vec::<f32>().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn the_camera_stream_trains_with_the_network_on_the_simulators_camera() {
+    let perception = tiny_perception();
+    let config = tiny_camera_model(perception.bev.clone());
+    let stream = config.detector.image.clone().unwrap();
+    let builder = ExampleBuilder::new(perception)
+        .unwrap()
+        .with_camera([stream.input_width_px, stream.input_height_px]);
+    let examples = builder
+        .examples(&SceneDraw::fixed(scene()), 0..1, 2, FrameSelection::All)
+        .unwrap();
+    let camera = examples[0]
+        .camera
+        .as_ref()
+        .expect("the front camera rendered");
+    assert_eq!([camera.image.width, camera.image.height], [64, 48]);
+    assert_eq!(
+        [camera.intrinsics.width_px(), camera.intrinsics.height_px()],
+        [64, 48]
+    );
+
+    let device = default_device().autodiff();
+    let mut model = try_init_seeded(&device, 4, || config.init(&device)).unwrap();
+    let before = image_weights(&model.valid());
+    assert!(!before.is_empty());
+    let refs: Vec<&Example> = examples.iter().collect();
+    let mut optimizer = AdamConfig::new().init();
+    let mut losses = Vec::new();
+    for _ in 0..30 {
+        let (batch, planned) = stack_fused(&refs, &model, &device, |_, _, _| {}).unwrap();
+        let planned = planned.expect("both frames' cameras see occupied cells");
+        assert_eq!(planned.count(), 2);
+        let loss = model
+            .forward_train_fused(
+                batch.bev,
+                &batch.labels,
+                ActorSource::GroundTruth,
+                Some(planned.batch()),
+            )
+            .unwrap();
+        losses.push(loss.total.clone().into_scalar::<f32>());
+        let grads = GradientsParams::from_grads(loss.total.backward(), &model);
+        model = optimizer.step(3e-3, model, grads);
+    }
+    println!(
+        "losses every 5th: {:?}",
+        losses.iter().step_by(5).collect::<Vec<_>>()
+    );
+    assert!(losses[0] / losses[29] > 2.0, "{losses:?}");
+    let after = image_weights(&model.valid());
+    let moved = before
+        .iter()
+        .zip(&after)
+        .filter(|(b, a)| b.1 != a.1)
+        .count();
+    assert!(
+        moved * 10 >= before.len() * 9,
+        "the loss reached the image stream: {moved} of {} tensors changed",
+        before.len()
+    );
+
+    // Every camera dropped: the batch trains LiDAR + map only.
+    let (_, none) = stack_fused(&refs, &model, &device, |_, _, camera| *camera = None).unwrap();
+    assert!(none.is_none());
+}
+
+#[test]
+fn trained_lidar_weights_move_under_a_new_camera_stream_unchanged() {
+    let device = default_device();
+    let perception = tiny_perception();
+    let lidar_config = tiny_model(perception.bev.clone());
+    let lidar = try_init_seeded(&device, 6, || lidar_config.init(&device)).unwrap();
+    let camera_config = tiny_camera_model(perception.bev.clone());
+    let fresh = try_init_seeded(&device, 7, || camera_config.init(&device)).unwrap();
+    let moved = fresh.clone().with_lidar_weights_of(lidar.clone()).unwrap();
+    assert!(moved.has_image_stream());
+    let examples = examples();
+    let [channels, rows, cols] = lidar.input_shape();
+    let frame = BevTensor {
+        channels,
+        rows,
+        cols,
+        data: examples[0].bev.to_dense(),
+    };
+    let features = |net: &InteractionTransformerNet| {
+        let found = net.detect_frame(&frame, &[], &device).unwrap();
+        found.features.into_data().try_to_vec::<f32>().unwrap()
+    };
+    assert_eq!(
+        features(&moved),
+        features(&lidar),
+        "without a camera, the LiDAR net"
+    );
+    assert_ne!(features(&fresh), features(&lidar));
+    // Other widths cannot be moved over.
+    let mut wider = tiny_model(perception.bev);
+    wider.detector.head_hidden_channels *= 2;
+    let other = try_init_seeded(&device, 6, || wider.init(&device)).unwrap();
+    assert!(fresh.with_lidar_weights_of(other).is_err());
+}
+
+#[test]
+fn itx_train_adds_a_camera_stream_to_trained_lidar_weights() {
+    let flex = default_device();
+    let lidar_dir = tempfile::tempdir().unwrap();
+    train::run(
+        &tiny_train_config(2),
+        &flex,
+        lidar_dir.path(),
+        RunOptions::default(),
+    )
+    .unwrap();
+
+    let perception = tiny_perception();
+    let mut params = support::tiny::tiny_train(2, 1, 2);
+    params.augment.camera_dropout = 0.5;
+    params.augment.camera_jitter_deg = 1.0;
+    let config = TrainConfig::new(
+        tiny_camera_model(perception.bev.clone()),
+        perception,
+        params,
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let summary = train::run_from_weights(
+        &config,
+        &flex,
+        dir.path(),
+        lidar_dir.path(),
+        RunOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(summary.steps.len(), 2);
+    assert!(
+        summary.steps.iter().all(|s| s.total.is_finite()),
+        "{:?}",
+        summary.steps
+    );
+    let trained = TrainedModel::load(dir.path(), &flex).unwrap();
+    assert!(trained.inference_net().has_image_stream());
 }
