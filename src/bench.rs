@@ -115,6 +115,8 @@ pub struct BenchReport {
     pub image_flops: u64,
     /// Cameras the detector fused into the frame (0 without an image stream).
     pub cameras_fused: usize,
+    /// Of the detect stage: resizing the camera images and planning their fusion.
+    pub camera_planning: Percentiles,
     pub detector_flops: u64,
     pub prediction_flops: u64,
     /// GFLOP/s of a [`PEAK_MATMUL_SIZE`]² f32 matrix product on the same device, one after
@@ -182,9 +184,12 @@ impl fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "   cameras: {} fused; image stream {:.3} G of the detector's FLOPs",
+            "   cameras: {} fused; image stream {:.3} G of the detector's FLOPs; resizing and \
+             planning p50 {:.2} ms, p99 {:.2} ms of the detect stage",
             self.cameras_fused,
-            self.image_flops as f64 * 1e-9
+            self.image_flops as f64 * 1e-9,
+            self.camera_planning.p50_ms,
+            self.camera_planning.p99_ms
         )?;
         write!(
             f,
@@ -397,6 +402,7 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
     let [_, h, w] = net.input_shape();
     let mut points = 0;
     let mut cameras_fused = 0;
+    let mut camera_planning_s = Vec::with_capacity(config.frames);
     let mut times: [Vec<f64>; 4] = Default::default();
     let probe = PeakProbe::new(device, PEAK_MATMUL_SIZE);
     let mut peak = Vec::with_capacity(config.frames);
@@ -421,11 +427,13 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         points = bev.stats.points_in;
         let found = net.detect_frame(bev.tensor, &cameras, device)?;
         cameras_fused = found.cameras_fused;
+        let found_cameras_s = found.times.cameras_s;
         let detected = started.elapsed().as_secs_f64();
         let boxes = actor_boxes(&found.detections, &labels, config.actors);
         net.predict(found.features, &boxes)?;
         let done = started.elapsed().as_secs_f64();
         if frame > 0 {
+            camera_planning_s.push(found_cameras_s);
             let stages = [voxelized, detected - voxelized, done - detected, done];
             for (series, value) in times.iter_mut().zip(stages) {
                 series.push(value);
@@ -449,6 +457,7 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         frame: timed(frame)?,
         image_flops: cameras_fused as u64 * image_flops,
         cameras_fused,
+        camera_planning: timed(Percentiles::of(camera_planning_s))?,
         detector_flops: config.model.detector.flops([h, w]) + cameras_fused as u64 * image_flops,
         prediction_flops: prediction_flops(&config.model.predictor, config.actors),
         peak_gflops: median(peak),

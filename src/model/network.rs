@@ -203,6 +203,8 @@ pub struct NetLoss {
 pub struct StageTimes {
     /// Backbone and head (ends when decoding reads the head to the host).
     pub detector_s: f64,
+    /// Of `detector_s`: resizing the cameras' images and planning their fusion.
+    pub cameras_s: f64,
     /// Score threshold and NMS.
     pub decode_s: f64,
     /// Feature sampling, the Interaction Transformer passes and waypoint decoding.
@@ -704,6 +706,7 @@ impl InteractionTransformerNet {
             device,
         );
         self.check_input(&bev)?;
+        let planning = Instant::now();
         let planned = match (cameras.is_empty(), self.has_image_stream()) {
             (false, true) => {
                 let cell_heights_m = self.cell_heights(frame)?;
@@ -715,6 +718,7 @@ impl InteractionTransformerNet {
             }
             _ => None,
         };
+        let cameras_s = planning.elapsed().as_secs_f64();
         let output = self
             .detector
             .forward(bev, planned.as_ref().map(PlannedCameras::batch));
@@ -732,6 +736,7 @@ impl InteractionTransformerNet {
             detections,
             times: StageTimes {
                 detector_s,
+                cameras_s,
                 decode_s: started.elapsed().as_secs_f64() - detector_s,
                 prediction_s: 0.0,
             },
