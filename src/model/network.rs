@@ -11,6 +11,7 @@
 //! detection found (IoU ≤ `missed_label_iou`) is added as a ground-truth box, so the
 //! prediction stage keeps its full supervision while learning on the detector's real box noise.
 
+use std::path::Path;
 use std::time::Instant;
 
 use burn::config::Config;
@@ -34,6 +35,7 @@ use super::prediction::{
 use super::{
     decode_detections, ActorLabel, CameraBatch, Detection, DetectionTargets, Detector,
     DetectorConfig, DetectorConfigError, DetectorOutput, FusionError, InputFormat,
+    ResNetWeightsError,
 };
 use crate::bev::{BevTensor, VoxelizerConfig};
 use crate::boxes::{BevBox, ClassProbabilities};
@@ -588,6 +590,15 @@ impl InteractionTransformerNet {
                 classification: lidar.config.classification,
                 ..self.config
             },
+        })
+    }
+
+    /// This net with its camera stream's ResNet-18 taken from a torchvision safetensors file
+    /// ([`Detector::with_imagenet_resnet18`]).
+    pub fn with_imagenet_resnet18(self, path: &Path) -> Result<Self, ResNetWeightsError> {
+        Ok(Self {
+            detector: self.detector.with_imagenet_resnet18(path)?,
+            ..self
         })
     }
 

@@ -390,6 +390,11 @@ fn train_whole_network(
             model = model.without_classifier();
         }
     }
+    if let Some(path) = &config.train.resnet18_safetensors {
+        model = model
+            .with_imagenet_resnet18(path)
+            .map_err(|e| checkpoint_error(path, e.to_string()))?;
+    }
     train_loop(model, &data, config, device, out_dir, options)
 }
 

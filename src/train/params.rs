@@ -1,6 +1,8 @@
 //! The `model:` and `train:` sections of a parameter file, typed with defaults; unknown keys
 //! are rejected by name.
 
+use std::path::PathBuf;
+
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
@@ -146,6 +148,10 @@ pub struct TrainParams {
     /// What the training scenes' worlds hold beyond the splits' clutter ([`WorldConfig`];
     /// validation keeps the splits' world).
     pub world: WorldConfig,
+    /// A torchvision ResNet-18 `.safetensors` file (ImageNet weights, paper §III-B) the camera
+    /// stream's ResNet starts from; `None`: trained from scratch. Needs `model.camera` at
+    /// torchvision's widths (`base_width: 64`).
+    pub resnet18_safetensors: Option<PathBuf>,
 }
 
 impl Default for TrainParams {
@@ -169,6 +175,7 @@ impl Default for TrainParams {
             sensors: SensorDraw::default(),
             vehicle_sizes: VehicleSizes::Uniform,
             world: WorldConfig::default(),
+            resnet18_safetensors: None,
         }
     }
 }

@@ -6,6 +6,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use crate::support::actors::label;
+use crate::support::tiny::{tiny_camera_model, tiny_perception, tiny_train};
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::store::bridge::to_data;
@@ -14,7 +15,7 @@ use burn::tensor::{Tensor, TensorData};
 use interaction_transformer::bev::{BevGeometry, BevTensor, VoxelizerConfig};
 use interaction_transformer::boxes::BevBox;
 use interaction_transformer::camera::CameraIntrinsics;
-use interaction_transformer::inference::default_device;
+use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::model::bev_backbone::BevBackboneConfig;
 use interaction_transformer::model::continuous_fusion::occupied_cell_heights;
 use interaction_transformer::model::detection_targets::TargetConfig;
@@ -25,6 +26,7 @@ use interaction_transformer::model::{
     DetectorConfig, FusionError, FusionGeometry, FusionSample, ResNetWeightsError,
 };
 use interaction_transformer::ros::msgs::sensor_msgs::CameraInfo;
+use interaction_transformer::train::{self, RunOptions, TrainConfig};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use safetensors::tensor::{Dtype, TensorView};
 
@@ -474,4 +476,47 @@ fn the_compact_detector_runs_a_full_frame() {
         times_ms.push(started.elapsed().as_secs_f64() * 1e3);
     }
     println!("compact detector forward + decode on [1, 42, 256, 256]: {times_ms:.1?} ms");
+}
+
+#[test]
+fn itx_train_starts_the_camera_stream_from_a_torchvision_resnet18_file() {
+    let files = tempfile::tempdir().unwrap();
+    let path = files.path().join("resnet18.safetensors");
+    let written = write_safetensors(&path, &torchvision_shapes(4));
+    let perception = tiny_perception();
+    let mut params = tiny_train(1, 1, 1);
+    // Adam moves each weight by about the learning rate: the file's values stay within it.
+    params.learning_rate = 1e-9;
+    params.resnet18_safetensors = Some(path.clone());
+    let config = TrainConfig::new(
+        tiny_camera_model(perception.bev.clone()),
+        perception.clone(),
+        params.clone(),
+    );
+    let out = tempfile::tempdir().unwrap();
+    let device = default_device();
+    train::run(&config, &device, out.path(), RunOptions::default()).unwrap();
+    let trained = TrainedModel::load(out.path(), &device).unwrap();
+    let loaded = named_params(trained.net());
+    let conv1 = &loaded["detector.image.resnet.conv1.weight"];
+    let expected = &written["conv1.weight"];
+    assert_eq!(conv1.len(), expected.len());
+    let moved = conv1
+        .iter()
+        .zip(expected)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(moved < 1e-6, "conv1 moved {moved} from the file's values");
+
+    // A file for another width does not fit, and the run says so.
+    let wide = files.path().join("wide.safetensors");
+    write_safetensors(&wide, &torchvision_shapes(8));
+    params.resnet18_safetensors = Some(wide);
+    let config = TrainConfig::new(
+        tiny_camera_model(perception.bev.clone()),
+        perception,
+        params,
+    );
+    let err = train::run(&config, &device, out.path(), RunOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("wide.safetensors"), "{err}");
 }
