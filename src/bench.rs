@@ -5,8 +5,8 @@
 //! then with boxes on a ring), so its cost does not depend on how trained the weights are.
 //! The network runs as the node runs it (batch norms folded, input encoded on the host). A
 //! model with an image stream fuses the scene's front camera as the node would (the JPEG
-//! decoded and the camera placed by TF once; resizing and planning the fusion are timed in the
-//! detector stage).
+//! decoded and the camera placed by TF before each frame's timing starts, as the node does on
+//! arrival; resizing and planning the fusion are timed in the detector stage).
 //!
 //! Efficiency is a ratio, not a guess: after each timed frame, on the same cores and backend, a
 //! large single-precision matrix product ([`PEAK_MATMUL_SIZE`]²) measures what the machine
@@ -18,13 +18,12 @@ use std::time::Instant;
 use burn::tensor::{Device, Distribution, Tensor};
 
 use crate::boxes::BevBox;
-use crate::camera::{decode_compressed_image, CameraImage, CameraIntrinsics, ImageLimits};
 use crate::config::PerceptionConfig;
-use crate::dataset::{DataError, ExampleBuilder};
+use crate::dataset::{DataError, ExampleBuilder, ExampleCamera};
 use crate::frontend::Frontend;
 use crate::model::network::{ModelConfig, NetError};
 use crate::model::prediction::{InteractionConfig, PredictorConfig, WAYPOINT_PARAMS};
-use crate::model::{try_init_seeded, CameraFrame, Detection};
+use crate::model::{try_init_seeded, Detection};
 use crate::sim::{SimConfig, TrainingSamples};
 
 /// Side of the square f32 matrices whose product measures the backend's peak.
@@ -329,32 +328,6 @@ fn actor_boxes(detections: &[Detection], labels: &[BevBox], wanted: usize) -> Ve
         .collect()
 }
 
-/// `camera` placed by `frontend`'s TF at its stamp, as the node places it.
-fn placed_camera<'a>(
-    frontend: &Frontend,
-    camera: Option<&'a (CameraImage, CameraIntrinsics)>,
-    perception: &PerceptionConfig,
-) -> Result<Vec<CameraFrame<'a>>, BenchError> {
-    camera
-        .map(|(image, intrinsics)| {
-            let camera_from_base = frontend
-                .tf()
-                .lookup(
-                    &image.frame_id,
-                    &perception.sweeps.base_frame,
-                    image.stamp_ns,
-                )
-                .map_err(|e| BenchError::Invalid(format!("the simulated camera: {e}")))?;
-            Ok(CameraFrame {
-                image,
-                intrinsics,
-                camera_from_base,
-            })
-        })
-        .into_iter()
-        .collect()
-}
-
 /// Runs the benchmark on `device`.
 pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchError> {
     if config.frames == 0 || config.frames > 10_000 {
@@ -383,19 +356,7 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         .ok_or_else(|| BenchError::Invalid("the scene gave no frame".into()))?
         .map_err(|source| DataError::sim(config.scene.seed, source))?;
     let example = ExampleBuilder::new(config.perception.clone())?.example(&sample)?;
-    let camera = match (&sample.camera, image_stream) {
-        (Some((info, compressed)), Some(_)) => {
-            let invalid = |e: String| BenchError::Invalid(format!("the simulated camera: {e}"));
-            let image = decode_compressed_image(compressed, &ImageLimits::default())
-                .map_err(|e| invalid(e.to_string()))?;
-            let intrinsics =
-                CameraIntrinsics::from_camera_info(info).map_err(|e| invalid(e.to_string()))?;
-            Some((image, intrinsics))
-        }
-        _ => None,
-    };
     let labels: Vec<BevBox> = example.labels.iter().map(|l| l.bbox).collect();
-
     let (newest, earlier) = sample.sweeps.split_last().ok_or(DataError::NoSweep {
         stamp_ns: sample.stamp_ns,
     })?;
@@ -420,7 +381,17 @@ pub fn run(config: &BenchConfig, device: &Device) -> Result<BenchReport, BenchEr
         for sweep in earlier {
             frontend.on_point_cloud(sweep).map_err(DataError::from)?;
         }
-        let cameras = placed_camera(&frontend, camera.as_ref(), &config.perception)?;
+        let base_frame = &config.perception.sweeps.base_frame;
+        let camera = match (&sample.camera, image_stream) {
+            (Some((info, compressed)), Some(_)) => Some(ExampleCamera::decode(
+                info,
+                compressed,
+                frontend.tf(),
+                base_frame,
+            )?),
+            _ => None,
+        };
+        let cameras: Vec<_> = camera.iter().map(ExampleCamera::frame).collect();
         let started = Instant::now();
         let bev = frontend.on_point_cloud(newest).map_err(DataError::from)?;
         let voxelized = started.elapsed().as_secs_f64();

@@ -8,7 +8,7 @@
 //! The paper trains on one sensor with a map in every frame (§IV); these are ours, for the
 //! real-sensor gap (`docs/results.md`).
 
-use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -268,7 +268,7 @@ fn mirrored(camera: &ExampleCamera) -> Option<ExampleCamera> {
         intrinsics,
         camera_from_base: Isometry3::from_parts(
             Translation3::from(translation),
-            UnitQuaternion::from_matrix(&rotation),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation)),
         ),
     })
 }
@@ -349,7 +349,6 @@ mod tests {
     /// A 6 × 4 px camera at (1, 0.5, 1.5) m in `base_link`, looking along x yawed 10° left.
     fn camera() -> ExampleCamera {
         use crate::camera::{CameraImage, CameraIntrinsics};
-        use nalgebra::Rotation3;
         let axes = Rotation3::from_basis_unchecked(&[-Vector3::y(), -Vector3::z(), Vector3::x()]);
         let yaw = Rotation3::from_axis_angle(&Vector3::z_axis(), 10f64.to_radians());
         let base_from_camera = Isometry3::from_parts(

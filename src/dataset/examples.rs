@@ -24,6 +24,7 @@ use crate::model::network::{InteractionTransformerNet, NetError};
 use crate::model::{ActorLabel, CameraFrame, FrameCameras, InputFormat, PlannedCameras};
 use crate::ros::msgs::geometry_msgs::Quaternion;
 use crate::ros::msgs::interaction_transformer_msgs::GroundTruthActors;
+use crate::ros::msgs::sensor_msgs::{CameraInfo, CompressedImage};
 use crate::sim::{SceneDraw, SimConfig, SimError, TrainingSample, TrainingSamples};
 use crate::tf::{TfBuffer, TfConfig, TfError};
 
@@ -105,6 +106,42 @@ pub struct ExampleCamera {
 }
 
 impl ExampleCamera {
+    /// A sample's camera as the node holds it: the image decoded, its calibration read, and
+    /// placed by `tf` (`base_frame` → the image's frame at its stamp).
+    pub fn decode(
+        info: &CameraInfo,
+        compressed: &CompressedImage,
+        tf: &TfBuffer,
+        base_frame: &str,
+    ) -> Result<Self, DataError> {
+        let error = |e: &dyn std::fmt::Display| DataError::Camera(e.to_string());
+        let image =
+            decode_compressed_image(compressed, &ImageLimits::default()).map_err(|e| error(&e))?;
+        let intrinsics = CameraIntrinsics::from_camera_info(info).map_err(|e| error(&e))?;
+        let camera_from_base = tf
+            .lookup(&image.frame_id, base_frame, image.stamp_ns)
+            .map_err(|e| error(&e))?;
+        Ok(Self {
+            image,
+            intrinsics,
+            camera_from_base,
+        })
+    }
+
+    /// This camera with its image resized to `input_px` `[width, height]`, and its
+    /// calibration with it.
+    pub fn resized(&self, input_px: [u32; 2]) -> Result<Self, DataError> {
+        let intrinsics = self
+            .intrinsics
+            .resized(input_px)
+            .ok_or_else(|| DataError::Camera("a zero input size".into()))?;
+        Ok(Self {
+            image: self.image.resized(input_px),
+            intrinsics,
+            camera_from_base: self.camera_from_base,
+        })
+    }
+
     /// The camera as the model takes it.
     pub fn frame(&self) -> CameraFrame<'_> {
         CameraFrame {
@@ -247,26 +284,11 @@ impl ExampleBuilder {
         frontend.on_grid_map(&sample.map)?;
         let camera = match (self.camera_input_px, &sample.camera) {
             (Some(input_px), Some((info, compressed))) => {
-                let error = |e: &dyn std::fmt::Display| DataError::Camera(e.to_string());
-                let image = decode_compressed_image(compressed, &ImageLimits::default())
-                    .map_err(|e| error(&e))?;
-                let intrinsics = CameraIntrinsics::from_camera_info(info)
-                    .map_err(|e| error(&e))?
-                    .resized(input_px)
-                    .ok_or_else(|| error(&"a zero input size"))?;
-                let camera_from_base = frontend
-                    .tf()
-                    .lookup(
-                        &image.frame_id,
-                        &self.perception.sweeps.base_frame,
-                        image.stamp_ns,
-                    )
-                    .map_err(|e| error(&e))?;
-                Some(ExampleCamera {
-                    image: image.resized(input_px),
-                    intrinsics,
-                    camera_from_base,
-                })
+                let base_frame = &self.perception.sweeps.base_frame;
+                Some(
+                    ExampleCamera::decode(info, compressed, frontend.tf(), base_frame)?
+                        .resized(input_px)?,
+                )
             }
             _ => None,
         };

@@ -718,16 +718,15 @@ impl InteractionTransformerNet {
         );
         self.check_input(&bev)?;
         let planning = Instant::now();
-        let planned = match (cameras.is_empty(), self.has_image_stream()) {
-            (false, true) => {
-                let cell_heights_m = self.cell_heights(frame)?;
-                let frame = FrameCameras {
-                    cell_heights_m: &cell_heights_m,
-                    cameras,
-                };
-                self.plan_cameras(&[frame], device)?
-            }
-            _ => None,
+        let planned = if cameras.is_empty() || !self.has_image_stream() {
+            None
+        } else {
+            let cell_heights_m = self.cell_heights(frame)?;
+            let frame = FrameCameras {
+                cell_heights_m: &cell_heights_m,
+                cameras,
+            };
+            self.plan_cameras(&[frame], device)?
         };
         let cameras_s = planning.elapsed().as_secs_f64();
         let output = self

@@ -40,6 +40,8 @@ use ros2_client::{
     QosProfile,
 };
 
+use crate::pipeline::{CAMERA_COMPRESSED_SUFFIX, CAMERA_IMAGE_SUFFIX, CAMERA_INFO_SUFFIX};
+
 /// The private names the node subscribes and publishes (remappable).
 pub const POINTCLOUD: &str = "~/input/pointcloud";
 pub const MAP: &str = "~/input/map";
@@ -61,9 +63,9 @@ pub const DIAGNOSTICS: &str = "/diagnostics";
 pub fn camera_topics(name: &str) -> (String, String, String) {
     let base = format!("~/input/camera/{name}");
     (
-        format!("{base}/image"),
-        format!("{base}/image/compressed"),
-        format!("{base}/camera_info"),
+        format!("{base}{CAMERA_IMAGE_SUFFIX}"),
+        format!("{base}{CAMERA_COMPRESSED_SUFFIX}"),
+        format!("{base}{CAMERA_INFO_SUFFIX}"),
     )
 }
 

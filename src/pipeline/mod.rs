@@ -35,8 +35,16 @@ pub use outputs::{
 };
 pub use predictor::{ActorPredictor, CameraSnapshot, ModelAnswer, PredictError};
 
-/// The topics of a camera in a bag, after its name.
-pub const CAMERA_TOPIC_SUFFIXES: [&str; 3] = ["/image", "/image/compressed", "/camera_info"];
+/// A camera's topics after its name (`<name>/image`, …): raw images, compressed images and
+/// calibration, as `image_transport` and `camera_info_manager` name them.
+pub const CAMERA_IMAGE_SUFFIX: &str = "/image";
+pub const CAMERA_COMPRESSED_SUFFIX: &str = "/image/compressed";
+pub const CAMERA_INFO_SUFFIX: &str = "/camera_info";
+const CAMERA_TOPIC_SUFFIXES: [&str; 3] = [
+    CAMERA_IMAGE_SUFFIX,
+    CAMERA_COMPRESSED_SUFFIX,
+    CAMERA_INFO_SUFFIX,
+];
 
 /// What the pipeline is built from.
 #[derive(Debug, Clone, PartialEq)]

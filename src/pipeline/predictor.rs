@@ -70,13 +70,9 @@ impl ActorPredictor for TrainedModel {
         frame: &BevFrame<'_>,
         cameras: &[CameraSnapshot<'_>],
     ) -> Result<ModelAnswer, PredictError> {
-        let net = self.inference_net();
-        let cameras: Vec<CameraFrame<'_>> = if net.has_image_stream() {
-            cameras.iter().filter_map(|c| c.to_frame()).collect()
-        } else {
-            Vec::new()
-        };
-        net.infer(frame.tensor, &cameras, self.device())
+        let cameras: Vec<CameraFrame<'_>> = cameras.iter().filter_map(|c| c.to_frame()).collect();
+        self.inference_net()
+            .infer(frame.tensor, &cameras, self.device())
             .map(|inference| ModelAnswer {
                 forecasts: inference.actors,
                 cameras_fused: inference.cameras_fused,

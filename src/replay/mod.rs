@@ -12,7 +12,9 @@ use tracing::warn;
 
 use crate::bag::{BagError, BagMessage, BagReader};
 use crate::frontend::{BevFrame, FrontendCounters};
-use crate::pipeline::{Pipeline, SweepOutputs};
+use crate::pipeline::{
+    Pipeline, SweepOutputs, CAMERA_COMPRESSED_SUFFIX, CAMERA_IMAGE_SUFFIX, CAMERA_INFO_SUFFIX,
+};
 use crate::ros::msgs::sensor_msgs::{CameraInfo, CompressedImage, Image, PointCloud2};
 use crate::ros::msgs::RosMessage;
 use crate::shutdown::ShutdownSignal;
@@ -74,12 +76,13 @@ pub fn bag_cameras(reader: &BagReader) -> Vec<String> {
     let mut cameras: Vec<String> = Vec::new();
     for topic in topics {
         let prefix = match topic.type_name.as_str() {
-            Image::TYPE_NAME => topic.name.strip_suffix("/image"),
-            CompressedImage::TYPE_NAME => topic.name.strip_suffix("/image/compressed"),
+            Image::TYPE_NAME => topic.name.strip_suffix(CAMERA_IMAGE_SUFFIX),
+            CompressedImage::TYPE_NAME => topic.name.strip_suffix(CAMERA_COMPRESSED_SUFFIX),
             _ => None,
         };
         if let Some(prefix) = prefix.filter(|p| !p.is_empty()) {
-            let calibrated = has_topic(&format!("{prefix}/camera_info"), CameraInfo::TYPE_NAME);
+            let info = format!("{prefix}{CAMERA_INFO_SUFFIX}");
+            let calibrated = has_topic(&info, CameraInfo::TYPE_NAME);
             if calibrated && !cameras.iter().any(|c| c == prefix) {
                 cameras.push(prefix.to_owned());
             }

@@ -10,14 +10,17 @@ use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::store::ModuleSnapshot;
 use burn::tensor::Device;
-use interaction_transformer::bev::{BevGeometry, BevTensor};
+use interaction_transformer::bench::BenchConfig;
+use interaction_transformer::bev::{BevGeometry, BevTensor, VoxelizerConfig};
 use interaction_transformer::dataset::{
     labels_in_base, scene_samples, stack, stack_fused, Example, ExampleBuilder,
 };
 use interaction_transformer::dataset::{FrameSelection, InteractTrace};
 use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::model::classification_head::ClassificationHeadConfig;
-use interaction_transformer::model::network::{ActorSource, InteractionTransformerNet};
+use interaction_transformer::model::network::{
+    ActorSource, InteractionTransformerNet, ModelConfig,
+};
 use interaction_transformer::model::try_init_seeded;
 use interaction_transformer::ros::msgs::builtin_interfaces::Time;
 use interaction_transformer::ros::msgs::geometry_msgs::{Point, Pose, Quaternion};
@@ -371,16 +374,20 @@ fn a_run_from_trained_weights_starts_where_they_left_off_with_a_fresh_schedule()
     assert!(retrained.config().model.classification.is_none());
 }
 
-#[test]
-fn the_benchmark_times_every_stage_of_two_frames() {
+/// The benchmark of `model` (built for [`tiny_perception`]) on `frames` frames of [`scene`],
+/// 5 actors.
+fn tiny_bench(model: fn(VoxelizerConfig) -> ModelConfig, frames: usize) -> BenchConfig {
     let perception = tiny_perception();
-    let mut config = interaction_transformer::bench::BenchConfig::new(
-        tiny_model(perception.bev.clone()),
-        perception,
-    );
-    config.frames = 2;
+    let mut config = BenchConfig::new(model(perception.bev.clone()), perception);
+    config.frames = frames;
     config.actors = 5;
     config.scene = scene();
+    config
+}
+
+#[test]
+fn the_benchmark_times_every_stage_of_two_frames() {
+    let mut config = tiny_bench(tiny_model, 2);
     let report = interaction_transformer::bench::run(&config, &default_device()).unwrap();
     println!("{report}");
     assert_eq!((report.frames, report.actors), (2, 5));
@@ -404,14 +411,7 @@ fn the_benchmark_times_every_stage_of_two_frames() {
 
 #[test]
 fn the_benchmark_fuses_the_scenes_camera_for_a_model_with_an_image_stream() {
-    let perception = tiny_perception();
-    let mut config = interaction_transformer::bench::BenchConfig::new(
-        tiny_camera_model(perception.bev.clone()),
-        perception,
-    );
-    config.frames = 1;
-    config.actors = 5;
-    config.scene = scene();
+    let config = tiny_bench(tiny_camera_model, 1);
     let report = interaction_transformer::bench::run(&config, &default_device()).unwrap();
     println!("{report}");
     assert_eq!(report.cameras_fused, 1, "{report}");
