@@ -11,10 +11,13 @@
       # weights (without weights it configures the front end alone). Unset: the weights' own.
       # perception_params: params/compact.param.yaml
       # Camera names: each subscribes ~/input/camera/<name>/image (or image/compressed)
-      # and ~/input/camera/<name>/camera_info. Empty: LiDAR only.
-      cameras: []
+      # and ~/input/camera/<name>/camera_info. The default is the simulator's front camera
+      # (remap '~/input/camera/camera_front/image/compressed:=/camera_front/image/compressed'
+      # and '~/input/camera/camera_front/camera_info:=/camera_front/camera_info'). A frame
+      # without a usable image runs LiDAR + map only. Empty: LiDAR only.
+      cameras: [camera_front]
       # raw (sensor_msgs/Image) or compressed (sensor_msgs/CompressedImage).
-      camera_transport: raw
+      camera_transport: compressed
       # Largest |image stamp - sweep stamp| for an image to be used [s], 0..1.
       camera_tolerance_s: 0.05
       # /diagnostics period [s], (0, 60].

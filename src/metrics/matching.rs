@@ -4,6 +4,7 @@
 //! one is ignored rather than counted.
 
 use super::{EvalActor, EvalDetection, EvalRegion, FrameEval};
+use crate::boxes::BevBox;
 
 /// What a detection turned out to be at one association IoU.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,16 +30,21 @@ pub(super) struct RankedFrame<'a> {
 
 impl<'a> RankedFrame<'a> {
     pub fn new(frame: &'a FrameEval, region: &EvalRegion) -> Self {
+        Self::keeping(frame, |bbox| region.contains(bbox))
+    }
+
+    /// [`Self::new`] with the detections and labels whose box `keep` accepts.
+    pub fn keeping(frame: &'a FrameEval, keep: impl Fn(&BevBox) -> bool) -> Self {
         let mut detections: Vec<_> = frame
             .detections
             .iter()
-            .filter(|d| region.contains(&d.bbox))
+            .filter(|d| keep(&d.bbox))
             .collect();
         detections.sort_by(|a, b| b.score.total_cmp(&a.score));
         let ground_truth: Vec<_> = frame
             .ground_truth
             .iter()
-            .filter(|g| region.contains(&g.bbox))
+            .filter(|g| keep(&g.bbox))
             .collect();
         // `BevBox::iou` culls pairs whose circumscribed circles are apart before clipping, so
         // the all-pairs loop costs a distance per far pair.

@@ -165,6 +165,11 @@ pub struct EvalConfig {
     /// Time between future waypoints [s].
     pub future_step_s: f32,
     pub protocols: Vec<RecallProtocol>,
+    /// Edges of the distance bands [m] (from the ego's origin, increasing) AP is also given in,
+    /// `[from, to)` each, inside the region: where LiDAR is dense and where it is sparse,
+    /// which the camera's worth depends on (§IV). Empty: no bands.
+    #[serde(default)]
+    pub ap_range_edges_m: Vec<f32>,
 }
 
 impl Default for EvalConfig {
@@ -174,6 +179,7 @@ impl Default for EvalConfig {
             ap_ious: vec![0.5, 0.7],
             future_step_s: FUTURE_STEP_S,
             protocols: vec![RecallProtocol::table_i(), RecallProtocol::table_ii()],
+            ap_range_edges_m: vec![0.0, 30.0, 50.0],
         }
     }
 }
@@ -193,6 +199,13 @@ impl EvalConfig {
         }
         if let Some(iou) = self.ap_ious.iter().find(|&&v| !unit(v)) {
             return bad(format!("AP IoU {iou} is outside (0, 1]"));
+        }
+        let edges = &self.ap_range_edges_m;
+        let increasing = edges.windows(2).all(|band| band[0] < band[1]);
+        if edges.len() == 1 || !increasing || edges.iter().any(|e| !(e.is_finite() && *e >= 0.0)) {
+            return bad(format!(
+                "AP range edges {edges:?} must be none, or two or more increasing distances ≥ 0"
+            ));
         }
         if !(self.future_step_s > 0.0 && self.future_step_s.is_finite()) {
             return bad(format!(

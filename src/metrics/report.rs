@@ -3,7 +3,8 @@
 
 use super::average_precision::average_precision;
 use super::fixed_recall::{at_recall, Association};
-use super::matching::{rank_split, Outcome, RankedFrame};
+use super::matching::{rank_split, Outcome, RankedDetection, RankedFrame};
+use crate::boxes::BevBox;
 use super::{DisplacementMetric, EvalConfig, EvalRegion, FrameEval};
 use crate::boxes::VehicleClass;
 use rayon::prelude::*;
@@ -26,6 +27,20 @@ pub struct Report {
     /// AP of each vehicle class, when the detections carry classes; empty otherwise.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub per_class: Vec<ClassAp>,
+    /// AP in each distance band of [`EvalConfig::ap_range_edges_m`].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub by_range: Vec<RangeAp>,
+}
+
+/// Detection AP of the detections and labels centred `from_m` ≤ distance < `to_m` from the
+/// ego (inside the region).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RangeAp {
+    pub from_m: f32,
+    pub to_m: f32,
+    /// Observable labels in the band.
+    pub labels: usize,
+    pub average_precision: Vec<ApAtIou>,
 }
 
 /// Detection AP of one vehicle class: the detections whose most probable class it is, ranked
@@ -228,7 +243,48 @@ pub(super) fn evaluate(frames: &[FrameEval], config: &EvalConfig) -> Report {
         average_precision,
         protocols,
         per_class: per_class_ap(frames, config),
+        by_range: range_ap(frames, config),
     }
+}
+
+/// The split's detections by descending score with their outcomes at `iou`.
+fn ranking(frames: &[RankedFrame], iou: f32) -> Vec<RankedDetection> {
+    let outcomes: Vec<_> = frames.par_iter().map(|f| f.match_at(iou)).collect();
+    rank_split(frames, &outcomes)
+}
+
+/// [`RangeAp`] of every band.
+fn range_ap(frames: &[FrameEval], config: &EvalConfig) -> Vec<RangeAp> {
+    config
+        .ap_range_edges_m
+        .windows(2)
+        .map(|band| {
+            let (from_m, to_m) = (band[0], band[1]);
+            let in_band = |bbox: &BevBox| {
+                let distance_m = bbox.x_m.hypot(bbox.y_m);
+                config.region.contains(bbox) && (from_m..to_m).contains(&distance_m)
+            };
+            let ranked: Vec<RankedFrame> = frames
+                .par_iter()
+                .map(|f| RankedFrame::keeping(f, in_band))
+                .collect();
+            let labels = ranked.iter().map(RankedFrame::num_observable).sum();
+            let average_precision = config
+                .ap_ious
+                .iter()
+                .map(|&iou| ApAtIou {
+                    iou,
+                    ap: average_precision(&ranking(&ranked, iou), labels),
+                })
+                .collect();
+            RangeAp {
+                from_m,
+                to_m,
+                labels,
+                average_precision,
+            }
+        })
+        .collect()
 }
 
 /// Each frame's detections ranked and its labels in `region`.
@@ -277,10 +333,6 @@ fn per_class_ap(frames: &[FrameEval], config: &EvalConfig) -> Vec<ClassAp> {
                 rank_frames(&any_frames, &config.region),
             );
             let labels: usize = own.iter().map(RankedFrame::num_observable).sum();
-            let ranking = |frames: &[RankedFrame], iou: f32| {
-                let outcomes: Vec<_> = frames.par_iter().map(|f| f.match_at(iou)).collect();
-                rank_split(frames, &outcomes)
-            };
             let average_precision = config
                 .ap_ious
                 .iter()
@@ -454,8 +506,33 @@ impl Report {
         if self.protocols.is_empty() {
             text += &format!("\n\n{}", table(&[self.ap_group()]));
         }
+        if !self.by_range.is_empty() {
+            text += &format!("\n\n### AP by range\n\n{}", self.range_table());
+        }
         if !self.per_class.is_empty() {
             text += &format!("\n\n### AP per class\n\n{}", self.per_class_table());
+        }
+        text
+    }
+
+    /// One row per distance band: labels and AP at each IoU (markdown).
+    fn range_table(&self) -> String {
+        let headings: Vec<String> = (self.average_precision.iter())
+            .map(|a| format!("AP (%) IoU{}", a.iou))
+            .collect();
+        let mut text = format!("| range | labels | {} |\n", headings.join(" | "));
+        text += &format!("| --- | ---: |{}\n", " ---: |".repeat(headings.len()));
+        for band in &self.by_range {
+            let cells: Vec<String> = (band.average_precision.iter())
+                .map(|a| a.ap.map_or("-".into(), |v| percent(v, 2)))
+                .collect();
+            text += &format!(
+                "| {}–{} m | {} | {} |\n",
+                band.from_m,
+                band.to_m,
+                band.labels,
+                cells.join(" | ")
+            );
         }
         text
     }
@@ -551,6 +628,9 @@ impl fmt::Display for Report {
         if self.protocols.is_empty() {
             write_table(f, &[self.ap_group()])?;
         }
+        if !self.by_range.is_empty() {
+            write!(f, "\nAP by range\n{}", self.range_table())?;
+        }
         if !self.per_class.is_empty() {
             write!(f, "\nAP per class\n{}", self.per_class_table())?;
         }
@@ -591,5 +671,41 @@ mod tests {
              0.000 % at IoU0.05, 0.000 % at IoU0.1"
         ));
         assert!(markdown.starts_with(&report.to_string().lines().next().unwrap().to_string()));
+    }
+
+    #[test]
+    fn ap_by_range_scores_each_band_on_its_own() {
+        // 0–30 m: one label, found. 30–50 m: one label missed, one false positive beside it.
+        // Beyond 50 m: outside the region, in no band.
+        let frame = FrameEval {
+            detections: vec![
+                det(car(10.0, 0.0), 0.5),
+                det(car(40.0, 10.0), 0.9),
+                det(car(60.0, 0.0), 0.9),
+            ],
+            ground_truth: vec![
+                label(car(10.0, 0.0), 5),
+                label(car(40.0, 0.0), 5),
+                label(car(60.0, 0.0), 5),
+            ],
+        };
+        let mut evaluator = Evaluator::default();
+        evaluator.add(frame).unwrap();
+        let report = evaluator.report(&EvalConfig::default()).unwrap();
+        let bands: Vec<_> = (report.by_range.iter())
+            .map(|b| (b.from_m, b.to_m, b.labels, b.average_precision[0].ap))
+            .collect();
+        assert_eq!(
+            bands,
+            [(0.0, 30.0, 1, Some(1.0)), (30.0, 50.0, 1, Some(0.0))]
+        );
+        assert!(report.to_markdown().contains("| 0–30 m | 1 | 100.00 | 100.00 |"));
+        for edges in [vec![30.0], vec![30.0, 10.0], vec![-1.0, 10.0]] {
+            let config = EvalConfig {
+                ap_range_edges_m: edges,
+                ..EvalConfig::default()
+            };
+            assert!(evaluator.report(&config).is_err());
+        }
     }
 }

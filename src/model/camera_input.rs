@@ -124,7 +124,7 @@ impl PlannedCameras {
             input_hw,
             &samples,
         )?;
-        if geometry.valid_neighbours() == 0 {
+        if geometry.fused_cells() == 0 {
             return Ok(None); // no camera sees an occupied cell: nothing to fuse
         }
         let pixels: Vec<f32> = usable

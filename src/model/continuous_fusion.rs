@@ -87,7 +87,7 @@ impl ContinuousFusionConfig {
 impl ContinuousFusion {
     /// `bev_features` `[B, C_b, H, W]` plus the image features fused in. `image_features`:
     /// `[N_images, C_i, H_i, W_i]`, the images of all samples in the order the geometry lists
-    /// them.
+    /// them. The MLP runs only on the cells the geometry fuses; the rest get zero.
     pub fn forward(
         &self,
         bev_features: Tensor<4>,
@@ -96,23 +96,44 @@ impl ContinuousFusion {
     ) -> Tensor<4> {
         let [batch, bev_channels, rows, cols] = bev_features.dims();
         let [images, channels, image_rows, image_cols] = image_features.dims();
-        let [_, cells, neighbours, _] = geometry.corner_weight.dims();
+        let [fused_cells, neighbours, _] = geometry.corner_weight.dims();
+        let device = bev_features.device();
         let pixels = image_features
             .permute([0, 2, 3, 1]) // [N_images, H_i, W_i, C_i]
             .reshape([images * image_rows * image_cols, channels]);
         let corners = pixels
-            .select(0, geometry.corner_index.clone()) // [B·N·K·4, C_i]
-            .reshape([batch, cells, neighbours, 4, channels]);
-        let sampled = (corners * geometry.corner_weight.clone().unsqueeze_dim::<5>(4))
-            .sum_dim(3) // [B, N, K, 1, C_i]
-            .reshape([batch, cells, neighbours, channels]);
-        let input = Tensor::cat(vec![sampled, geometry.offsets.clone()], 3); // [B, N, K, C_i + 3]
-        let contribution = self.output.forward(relu(self.hidden.forward(input))); // [B, N, K, C_b]
-        let fused = (contribution * geometry.valid.clone())
-            .sum_dim(2) // [B, N, 1, C_b]
+            .select(0, geometry.corner_index.clone()) // [M·K·4, C_i]
+            .reshape([fused_cells, neighbours, 4, channels]);
+        let sampled = (corners * geometry.corner_weight.clone().unsqueeze_dim::<4>(3))
+            .sum_dim(2) // [M, K, 1, C_i]
+            .reshape([fused_cells, neighbours, channels]);
+        let input = Tensor::cat(vec![sampled, geometry.offsets.clone()], 2); // [M, K, C_i + 3]
+        let contribution = self.output.forward(relu(self.hidden.forward(input))); // [M, K, C_b]
+        let per_cell = (contribution * geometry.valid.clone())
+            .sum_dim(1) // [M, 1, C_b]
+            .reshape([fused_cells, bev_channels]);
+        let with_zero_row = Tensor::cat(
+            vec![per_cell, Tensor::zeros([1, bev_channels], &device)],
+            0,
+        ); // [M + 1, C_b]
+        let fused = with_zero_row
+            .select(0, geometry.row_of_cell.clone()) // [B·H·W, C_b]
             .reshape([batch, rows, cols, bev_channels])
             .permute([0, 3, 1, 2]); // [B, C_b, H, W]
         bev_features + fused
+    }
+
+    /// This fusion with its output layer zeroed, so that it adds nothing until trained: a
+    /// camera stream added to trained LiDAR + map weights then starts from exactly their
+    /// detections, and training moves away from them only where the images help (the "zero
+    /// convolution" of ControlNet, Zhang et al. 2023). The gradient still reaches the output
+    /// layer (through the hidden activations) and, after its first step, the rest.
+    pub fn with_zero_output(self) -> Self {
+        let output = Linear {
+            weight: self.output.weight.map(|w| w.zeros_like()),
+            bias: self.output.bias.map(|b| b.map(|b| b.zeros_like())),
+        };
+        Self { output, ..self }
     }
 }
 
@@ -226,9 +247,10 @@ pub fn occupied_cell_heights(
         .collect())
 }
 
-/// The gather plan of one batch, on the CPU: for each (sample, cell, neighbour), four corner
-/// indices into the flattened image features and their bilinear weights, the offset input of
-/// the MLP, and whether the neighbour exists.
+/// The gather plan of one batch, on the CPU. Only the (sample, cell) pairs with a neighbour
+/// seen by a camera are *fused* (with a front camera, a fraction of the grid); for each, K
+/// neighbour slots of four corner indices into the flattened image features, their bilinear
+/// weights, the offset input of the MLP, and whether the neighbour exists.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FusionGeometry {
     batch: usize,
@@ -237,14 +259,17 @@ pub struct FusionGeometry {
     image_hw: [usize; 2],
     cells: usize,
     neighbours: usize,
-    /// `[B·N·K·4]` rows of the `[N_images·H_i·W_i, C_i]` image pixel matrix.
+    /// `[B·N]`: each (sample, cell)'s row among the fused cells, or the number of fused cells
+    /// M (a row of zeros) for one that gets nothing.
+    row_of_cell: Vec<i64>,
+    /// `[M·K·4]` rows of the `[N_images·H_i·W_i, C_i]` image pixel matrix.
     corner_index: Vec<i64>,
-    /// `[B, N, K, 4]`.
+    /// `[M, K, 4]`.
     corner_weight: Vec<f32>,
-    /// `[B, N, K, 3]`: dx, dy to the neighbour's centre over the search distance, and the
+    /// `[M, K, 3]`: dx, dy to the neighbour's centre over the search distance, and the
     /// height of the neighbour's point in `base_link` [m].
     offsets: Vec<f32>,
-    /// `[B, N, K, 1]`: 1 for a neighbour that exists and is seen by a camera.
+    /// `[M, K, 1]`: 1 for a neighbour that exists and is seen by a camera.
     valid: Vec<f32>,
 }
 
@@ -252,12 +277,14 @@ pub struct FusionGeometry {
 #[derive(Debug, Clone)]
 pub struct FusionTensors {
     batch: usize,
+    cells: usize,
     images: usize,
     image_hw: [usize; 2],
+    row_of_cell: Tensor<1, Int>,
     corner_index: Tensor<1, Int>,
-    corner_weight: Tensor<4>,
-    offsets: Tensor<4>,
-    valid: Tensor<4>,
+    corner_weight: Tensor<3>,
+    offsets: Tensor<3>,
+    valid: Tensor<3>,
 }
 
 impl FusionTensors {
@@ -268,7 +295,7 @@ impl FusionTensors {
 
     /// Feature cells per sample the plan is for.
     pub fn cells(&self) -> usize {
-        self.corner_weight.dims()[1]
+        self.cells
     }
 
     /// Checks that `images` is the `[N_images, 3, H, W]` batch the plan was made for.
@@ -326,11 +353,13 @@ impl FusionGeometry {
             image_hw,
             cells,
             neighbours: k,
-            corner_index: Vec::with_capacity(samples.len() * cells * k * 4),
-            corner_weight: Vec::with_capacity(samples.len() * cells * k * 4),
-            offsets: Vec::with_capacity(samples.len() * cells * k * 3),
-            valid: Vec::with_capacity(samples.len() * cells * k),
+            row_of_cell: Vec::with_capacity(samples.len() * cells),
+            corner_index: Vec::new(),
+            corner_weight: Vec::new(),
+            offsets: Vec::new(),
+            valid: Vec::new(),
         };
+        let mut fused_cells = 0i64;
         let mut first_image = 0i64;
         for (s, sample) in samples.iter().enumerate() {
             check_sample(s, sample, rows, cols, image_hw)?;
@@ -377,6 +406,12 @@ impl FusionGeometry {
                         }
                     }
                 }
+                if candidates.is_empty() {
+                    out.row_of_cell.push(-1); // the zero row, numbered once M is known
+                    continue;
+                }
+                out.row_of_cell.push(fused_cells);
+                fused_cells += 1;
                 candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
                 for j in 0..k {
                     match candidates.get(j) {
@@ -398,27 +433,32 @@ impl FusionGeometry {
                 }
             }
         }
+        for row in &mut out.row_of_cell {
+            if *row < 0 {
+                *row = fused_cells;
+            }
+        }
         Ok(out)
     }
 
-    /// Number of (sample, cell, neighbour) slots that gather from an image.
-    pub fn valid_neighbours(&self) -> usize {
-        self.valid.iter().filter(|&&v| v > 0.0).count()
+    /// (sample, cell) pairs that gather from an image: the rows the MLP runs on.
+    pub fn fused_cells(&self) -> usize {
+        self.valid.len() / self.neighbours
     }
 
     pub fn to_tensors(&self, device: &Device) -> FusionTensors {
-        let (b, n, k) = (self.batch, self.cells, self.neighbours);
+        let (m, k) = (self.fused_cells(), self.neighbours);
         let float = |data: &[f32], last: usize| {
-            Tensor::from_data(TensorData::new(data.to_vec(), [b, n, k, last]), device)
+            Tensor::from_data(TensorData::new(data.to_vec(), [m, k, last]), device)
         };
+        let int = |data: &[i64]| Tensor::from_data(TensorData::new(data.to_vec(), [data.len()]), device);
         FusionTensors {
             batch: self.batch,
+            cells: self.cells,
             images: self.images,
             image_hw: self.image_hw,
-            corner_index: Tensor::from_data(
-                TensorData::new(self.corner_index.clone(), [self.corner_index.len()]),
-                device,
-            ),
+            row_of_cell: int(&self.row_of_cell),
+            corner_index: int(&self.corner_index),
             corner_weight: float(&self.corner_weight, 4),
             offsets: float(&self.offsets, 3),
             valid: float(&self.valid, 1),
@@ -540,23 +580,27 @@ mod tests {
             .with_neighbours(2)
             .with_max_neighbour_distance_m(1.5);
         let g = FusionGeometry::build(&config, &grid, 1, [40, 40], &[sample]).unwrap();
-        // The occupied cell, its 8 neighbours within 1.5 m: one valid slot each.
-        assert_eq!(g.valid_neighbours(), 9);
-        let slot = |cell: usize, k: usize| (cell * 2 + k) * 4;
-        let own = slot(5 * 8 + 4, 0);
+        // The occupied cell and its 8 neighbours within 1.5 m are fused, one valid slot each,
+        // in cell order: (4, 3), (4, 4), (4, 5), (5, 3), (5, 4), …
+        assert_eq!(g.fused_cells(), 9);
+        assert_eq!(g.valid.iter().sum::<f32>(), 9.0);
+        let row = |cell: usize| g.row_of_cell[cell] as usize;
+        let own = row(5 * 8 + 4);
+        assert_eq!(own, 4);
         // (5.5, 0.5, 0.5) → optical (−0.5, −0.5, 5.5) → pixel (19.5 − 20/11, 19.5 − 20/11).
         let uv = 19.5 - 20.0 / 11.0;
         let (corners, weights) = bilinear(uv, uv, [10, 10], 0);
-        assert_eq!(&g.corner_index[own..own + 4], &corners);
-        assert_eq!(&g.corner_weight[own..own + 4], &weights);
-        assert_eq!(&g.offsets[(5 * 8 + 4) * 2 * 3..][..3], &[0.0, 0.0, 0.5]);
-        // Cell (6, 5) gathers from (5, 4): dx = −1 m, dy = −1 m, over 1.5 m.
-        let o = ((6 * 8 + 5) * 2) * 3;
-        assert_eq!(&g.offsets[o..o + 3], &[-1.0 / 1.5, -1.0 / 1.5, 0.5]);
-        assert_eq!(g.valid[(6 * 8 + 5) * 2 + 1], 0.0);
-        // A far cell has no neighbour.
-        assert_eq!(&g.valid[0..2], &[0.0, 0.0]);
-        assert_eq!(&g.corner_weight[slot(0, 0)..slot(0, 0) + 4], &[0.0; 4]);
+        assert_eq!(&g.corner_index[own * 2 * 4..][..4], &corners);
+        assert_eq!(&g.corner_weight[own * 2 * 4..][..4], &weights);
+        assert_eq!(&g.offsets[own * 2 * 3..][..3], &[0.0, 0.0, 0.5]);
+        // Cell (6, 5), the last fused, gathers from (5, 4): dx = −1 m, dy = −1 m, over 1.5 m.
+        let corner = row(6 * 8 + 5);
+        assert_eq!(corner, 8);
+        assert_eq!(&g.offsets[corner * 2 * 3..][..3], &[-1.0 / 1.5, -1.0 / 1.5, 0.5]);
+        assert_eq!(g.valid[corner * 2 + 1], 0.0);
+        // A far cell gets the zero row after the fused ones.
+        assert_eq!(row(0), 9);
+        assert_eq!(g.row_of_cell.iter().filter(|&&r| r == 9).count(), 64 - 9);
 
         let short = FusionSample {
             cell_heights_m: &heights[..10],
@@ -576,7 +620,7 @@ mod tests {
             cameras: &[],
         };
         let geometry = FusionGeometry::build(&config, &grid, 1, [40, 40], &[blind]).unwrap();
-        assert_eq!(geometry.valid_neighbours(), 0);
+        assert_eq!(geometry.fused_cells(), 0);
         let crowd = vec![sample.cameras[0]; MAX_CAMERAS + 1];
         let crowded = FusionSample {
             cameras: &crowd,
@@ -591,26 +635,32 @@ mod tests {
     #[test]
     fn fused_features_change_only_where_a_neighbour_is_seen() {
         let device = Device::flex();
+        // Two cells; only cell 0 is fused, from pixel 3 of a 2 × 2 feature map.
         let geometry = FusionGeometry {
             batch: 1,
             images: 1,
             image_hw: [8, 8],
             cells: 2,
             neighbours: 1,
-            corner_index: vec![3, 3, 3, 3, 0, 0, 0, 0],
-            corner_weight: vec![0.25, 0.25, 0.25, 0.25, 0.0, 0.0, 0.0, 0.0],
-            offsets: vec![0.0; 6],
-            valid: vec![1.0, 0.0],
+            row_of_cell: vec![0, 1],
+            corner_index: vec![3, 3, 3, 3],
+            corner_weight: vec![0.25; 4],
+            offsets: vec![0.0; 3],
+            valid: vec![1.0],
         };
         let fusion = ContinuousFusionConfig::new(2, 3).init(&device);
         let bev = Tensor::<4>::ones([1, 3, 1, 2], &device);
         let image = Tensor::<4>::ones([1, 2, 2, 2], &device);
-        let out = fusion.forward(bev, image, &geometry.to_tensors(&device));
+        let tensors = geometry.to_tensors(&device);
+        let out = fusion.forward(bev.clone(), image.clone(), &tensors);
         assert_eq!(out.dims(), [1, 3, 1, 2]);
         let values = out.into_data().try_to_vec::<f32>().unwrap();
         // Cell 1 (channels at odd positions) keeps its BEV feature exactly.
         assert_eq!([values[1], values[3], values[5]], [1.0; 3]);
         assert!([values[0], values[2], values[4]] != [1.0; 3]);
+        // With its output zeroed the fusion adds nothing anywhere.
+        let zeroed = fusion.with_zero_output().forward(bev, image, &tensors);
+        assert_eq!(zeroed.into_data().try_to_vec::<f32>().unwrap(), [1.0; 6]);
     }
 
     #[test]

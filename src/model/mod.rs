@@ -172,13 +172,15 @@ impl Detector {
         DetectorOutput { features, head }
     }
 
-    /// This detector with `lidar`'s BEV stream and head, its own image stream and fusion kept:
-    /// a camera stream added to trained LiDAR + map weights of the same widths. The fusion adds
-    /// to the BEV features, so with a fresh fusion the detector starts near where `lidar` was.
+    /// This detector with `lidar`'s BEV stream and head and its own image stream: a camera
+    /// stream added to trained LiDAR + map weights of the same widths. The fusion's output is
+    /// zeroed ([`ContinuousFusion::with_zero_output`]), so the detector starts from exactly
+    /// `lidar`'s detections, with or without a camera.
     pub fn with_lidar_parts_of(self, lidar: Detector) -> Self {
         Self {
             bev: lidar.bev,
             head: lidar.head,
+            fusion: self.fusion.map(ContinuousFusion::with_zero_output),
             ..self
         }
     }

@@ -44,6 +44,7 @@ fn the_launch_file_starts_the_node_with_remaps_of_its_own_topics() {
     assert_eq!(&words[..2], ["itx", "node"]);
     let args = NodeArgs::parse(&words[2..]).expect("the node's ROS arguments");
     assert_eq!(args.namespace, defaults["namespace"]);
+    let (_, front_image, front_info) = topics::camera_topics("camera_front");
     let own = [
         topics::POINTCLOUD,
         topics::MAP,
@@ -52,6 +53,8 @@ fn the_launch_file_starts_the_node_with_remaps_of_its_own_topics() {
         topics::MARKERS,
         topics::PROCESSING_TIME,
         topics::PIPELINE_LATENCY,
+        &front_image,
+        &front_info,
     ];
     assert!(!args.remaps.is_empty());
     for (from, to) in &args.remaps {

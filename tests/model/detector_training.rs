@@ -240,11 +240,7 @@ fn the_camera_path_fuses_and_trains_the_image_stream() {
         cameras: &cameras,
     }];
     let geometry = FusionGeometry::build(&fusion, &grid(), 4, [64, 64], &samples).unwrap();
-    assert!(
-        geometry.valid_neighbours() > 10,
-        "{}",
-        geometry.valid_neighbours()
-    );
+    assert!(geometry.fused_cells() > 10, "{}", geometry.fused_cells());
     let geometry = geometry.to_tensors(&device);
 
     let mut model: Detector = try_init_seeded(&device, 2, || config.init(&device)).unwrap();
