@@ -8,7 +8,9 @@
 //! carries), with the label's class. The head then trains on those rows alone, with Adam and a cross-entropy
 //! whose class weights are `1/√(share)` (normalised to a mean of 1), so that the rare trucks
 //! and buses count without drowning the cars. Every other chunk of scenes is built without its
-//! map, as the node runs on a stack with none. The saved model is the base with the head added: boxes,
+//! map, as the node runs on a stack with none; with an image stream in the base, every other
+//! frame fuses its front camera and the rest run LiDAR + map only, as the node does with and
+//! without one. The saved model is the base with the head added: boxes,
 //! scores and trajectories are exactly the base's.
 
 use std::path::Path;
@@ -22,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{first_seeds, progress_bar, TrainConfig, TrainError, TrainParams};
 use crate::boxes::VehicleClass;
-use crate::dataset::{stack, Example, ExampleBuilder, FrameSelection};
+use crate::dataset::{stack, stack_fused, Example, ExampleBuilder, FrameSelection};
 use crate::inference::{TrainedModel, CONFIG_FILE, WEIGHTS_FILE};
 use crate::model::classification_head::{
     ClassificationHead, ClassificationHeadConfig, CLASSES, SIZE_INPUTS,
@@ -30,7 +32,7 @@ use crate::model::classification_head::{
 use crate::model::detection::LOG_SIZE_RANGE;
 use crate::model::detection_head::{channel, HEAD_CHANNELS};
 use crate::model::detection_targets::cells_within;
-use crate::model::{init_seeded, ActorLabel};
+use crate::model::{init_seeded, ActorLabel, PlannedCameras};
 use crate::sim::{SceneDraw, Split};
 
 /// Largest number of feature rows kept (compact: 66 f32 each, about 1 GiB in all).
@@ -300,7 +302,10 @@ fn rows_of(
     seeds: std::ops::Range<u64>,
     frames_per_scene: usize,
 ) -> Result<Rows, TrainError> {
-    let with_map = ExampleBuilder::new(config.description.perception.clone())?;
+    let mut with_map = ExampleBuilder::new(config.description.perception.clone())?;
+    if let Some(stream) = &base.inference_net().config().detector.image {
+        with_map = with_map.with_camera([stream.input_width_px, stream.input_height_px]);
+    }
     let without_map = with_map.clone().without_map();
     let mut rows = Rows::default();
     let mut first = seeds.start;
@@ -338,8 +343,18 @@ fn add_rows(
     let radius_m = model.detector.targets.positive_radius_m;
     let refs: Vec<&Example> = examples.iter().collect();
     for chunk in refs.chunks(config.train.batch_size.max(1)) {
-        let batch = stack(chunk, &net.input_format(), base.device())?;
-        let (output, _) = net.detect(batch.bev)?;
+        let (batch, planned) = if net.has_image_stream() {
+            let mut frame = 0usize;
+            stack_fused(chunk, net, base.device(), |_, _, camera| {
+                if frame % 2 == 1 {
+                    *camera = None; // LiDAR + map only, as without a camera
+                }
+                frame += 1;
+            })?
+        } else {
+            (stack(chunk, &net.input_format(), base.device())?, None)
+        };
+        let (output, _) = net.detect_fused(batch.bev, planned.as_ref().map(PlannedCameras::batch))?;
         let [_, c, h, w] = output.features.dims();
         let stride = grid.rows() / h;
         let read = |t: Tensor<4>, what: &str| -> Result<Vec<f32>, TrainError> {

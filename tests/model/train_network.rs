@@ -28,6 +28,7 @@ use interaction_transformer::ros::msgs::interaction_transformer_msgs::{
     ActorState, GroundTruthActor, GroundTruthActors,
 };
 use interaction_transformer::sim::{SceneDraw, SimConfig};
+use interaction_transformer::train::classifier::{train_classifier, ClassifierOptions};
 use interaction_transformer::train::{self, RunOptions, TrainConfig, TrainParams};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use support::tiny::{tiny_camera_model, tiny_model, tiny_perception};
@@ -659,4 +660,20 @@ fn itx_train_adds_a_camera_stream_to_trained_lidar_weights() {
     );
     let trained = TrainedModel::load(dir.path(), &flex).unwrap();
     assert!(trained.inference_net().has_image_stream());
+
+    // A classification head trains on the fused features (`itx train-classifier`) and the
+    // model keeps its image stream.
+    let options = ClassifierOptions {
+        train_scenes: 4,
+        val_scenes: 1,
+        frames_per_scene: 2,
+        steps: 3,
+        ..ClassifierOptions::default()
+    };
+    let headed = tempfile::tempdir().unwrap();
+    let report = train_classifier(&trained, &options, headed.path(), false).unwrap();
+    assert!(report.final_loss.is_finite(), "{report}");
+    let with_head = TrainedModel::load(headed.path(), &flex).unwrap();
+    assert!(with_head.inference_net().has_image_stream());
+    assert!(with_head.config().model.classification.is_some());
 }
