@@ -48,9 +48,17 @@ fn model() -> TrainedModel {
         .expect("load the committed weights")
 }
 
+/// The pipeline `itx replay` runs `bag` through with `model`: fusing the bag's cameras.
+fn replay_config(bag: &Path, model: &TrainedModel) -> PipelineConfig {
+    PipelineConfig {
+        cameras: cameras_of_bags(&[bag.to_owned()]).unwrap(),
+        ..PipelineConfig::lidar_only(model.config().perception.clone())
+    }
+}
+
 fn replay(bag: &Path, options: &HarnessOptions) -> HarnessSummary {
     let model = model();
-    let config = PipelineConfig::lidar_only(model.config().perception.clone());
+    let config = replay_config(bag, &model);
     let mut pipeline = Pipeline::new(config, Some(Box::new(model))).unwrap();
     harness::run(&[bag.to_owned()], &mut pipeline, options, None).expect("replay")
 }
@@ -277,7 +285,7 @@ fn the_scenes_lanelet2_map_scores_as_its_grid_map() {
     let model = model();
     let config = PipelineConfig {
         map: MapSource::Fixed(std::sync::Arc::new(map)),
-        ..PipelineConfig::lidar_only(model.config().perception.clone())
+        ..replay_config(&source, &model)
     };
     let mut pipeline = Pipeline::new(config, Some(Box::new(model))).unwrap();
     let with_lanelet2 = harness::run(&[source], &mut pipeline, &options, None).unwrap();
