@@ -1,10 +1,7 @@
-# Twelfth stage, the committed compact weights: `itx train --init-weights <eighth stage>
-# --params params/compact_stage12.param.yaml`: the eighth stage's recipe (augmentation, rate
-# 0.0001, the same 512 x 4 frames in another order, 900 steps) with a camera stream added: the LiDAR +
-# map weights kept, the image stream fresh and the fusion's output zeroed, so training starts
-# from the eighth stage's detections (docs/results.md, *The camera stream*).
-# params/compact_stage12_lidar.param.yaml is its LiDAR + map control: the same run without
-# the camera.
+# Twelfth stage: `itx train --init-weights <eighth stage> --params
+# params/compact_stage12.param.yaml`: the eighth stage's recipe (augmentation, rate 0.0001, a
+# fresh optimizer, the same 512 x 4 frames in another order, seed 12) for 900 steps. The base of
+# the thirteenth stage, which adds the camera stream (params/compact_stage13.param.yaml).
 /**:
   ros__parameters:
     bev:
@@ -28,13 +25,6 @@
       prediction_weight: 1.0
       box_weight: 3.0
       max_actors_per_sample: 128
-      # The camera stream (§III-B): ResNet-18 at width 32 with a 32-channel FPN on the front
-      # camera resized to 320 x 180 px, the fastest stream measured in docs/performance.md.
-      camera:
-        input_width_px: 320
-        input_height_px: 180
-        base_width: 32
-        output_channels: 32
     train:
       steps: 900
       batch_size: 2
@@ -59,8 +49,3 @@
         cell_dropout_max_rate: 0.5
         fov_crop: 0.1
         fov_crop_deg: 90.0
-        # The camera missing in 30 % of the examples, so the same weights run LiDAR + map only
-        # when it is; its mounting off by up to 0.5 deg and 5 cm in the rest.
-        camera_dropout: 0.3
-        camera_jitter_deg: 0.5
-        camera_jitter_m: 0.05

@@ -129,9 +129,14 @@ impl ContinuousFusion {
     /// convolution" of ControlNet, Zhang et al. 2023). The gradient still reaches the output
     /// layer (through the hidden activations) and, after its first step, the rest.
     pub fn with_zero_output(self) -> Self {
+        // A fresh tensor is a constant to autodiff: keep the parameter tracked as it was.
+        fn zeroed<const D: usize>(tensor: Tensor<D>) -> Tensor<D> {
+            let tracked = tensor.is_require_grad();
+            tensor.zeros_like().set_require_grad(tracked)
+        }
         let output = Linear {
-            weight: self.output.weight.map(|w| w.zeros_like()),
-            bias: self.output.bias.map(|b| b.map(|b| b.zeros_like())),
+            weight: self.output.weight.map(zeroed),
+            bias: self.output.bias.map(|b| b.map(zeroed)),
         };
         Self { output, ..self }
     }
@@ -661,6 +666,21 @@ mod tests {
         // With its output zeroed the fusion adds nothing anywhere.
         let zeroed = fusion.with_zero_output().forward(bev, image, &tensors);
         assert_eq!(zeroed.into_data().try_to_vec::<f32>().unwrap(), [1.0; 6]);
+
+        // In training the zeroed output layer still gets a gradient, so the camera can learn.
+        let train = device.clone().autodiff();
+        let fusion = ContinuousFusionConfig::new(2, 3)
+            .init(&train)
+            .with_zero_output();
+        let bev = Tensor::<4>::ones([1, 3, 1, 2], &train);
+        let image = Tensor::<4>::ones([1, 2, 2, 2], &train);
+        let grads = fusion
+            .forward(bev, image, &geometry.to_tensors(&train))
+            .sum()
+            .backward();
+        let gradient = fusion.output.weight.grad(&grads).expect("a gradient");
+        let gradient = gradient.into_data().try_to_vec::<f32>().unwrap();
+        assert!(gradient.iter().any(|&g| g != 0.0), "{gradient:?}");
     }
 
     #[test]

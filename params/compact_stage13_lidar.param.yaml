@@ -1,5 +1,5 @@
-# The LiDAR + map control of the twelfth stage (params/compact_stage12.param.yaml): the same
-# run from the same eighth-stage weights, seed, frames and steps, without the camera stream,
+# The LiDAR + map control of the thirteenth stage (params/compact_stage13.param.yaml): the same
+# run from the same twelfth-stage weights, seed, frames and steps, without the camera stream,
 # to measure what the camera adds (docs/results.md, *The camera stream*). Not shipped.
 /**:
   ros__parameters:
@@ -25,14 +25,14 @@
       box_weight: 3.0
       max_actors_per_sample: 128
     train:
-      steps: 900
+      steps: 400
       batch_size: 2
-      learning_rate: 0.0001
+      learning_rate: 0.0002
       warmup_steps: 50
       final_lr_fraction: 0.05
       grad_clip_norm: 10.0
-      seed: 12
-      train_scenes: 512
+      seed: 13
+      train_scenes: 200
       val_scenes: 2
       frames_per_scene: 4
       # all, or interact: only the frames around blocking events (the test-interact rule).
