@@ -35,11 +35,7 @@ impl<'a> RankedFrame<'a> {
 
     /// [`Self::new`] with the detections and labels whose box `keep` accepts.
     pub fn keeping(frame: &'a FrameEval, keep: impl Fn(&BevBox) -> bool) -> Self {
-        let mut detections: Vec<_> = frame
-            .detections
-            .iter()
-            .filter(|d| keep(&d.bbox))
-            .collect();
+        let mut detections: Vec<_> = frame.detections.iter().filter(|d| keep(&d.bbox)).collect();
         detections.sort_by(|a, b| b.score.total_cmp(&a.score));
         let ground_truth: Vec<_> = frame
             .ground_truth

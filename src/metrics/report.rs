@@ -4,8 +4,8 @@
 use super::average_precision::average_precision;
 use super::fixed_recall::{at_recall, Association};
 use super::matching::{rank_split, Outcome, RankedDetection, RankedFrame};
-use crate::boxes::BevBox;
 use super::{DisplacementMetric, EvalConfig, EvalRegion, FrameEval};
+use crate::boxes::BevBox;
 use crate::boxes::VehicleClass;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -699,7 +699,9 @@ mod tests {
             bands,
             [(0.0, 30.0, 1, Some(1.0)), (30.0, 50.0, 1, Some(0.0))]
         );
-        assert!(report.to_markdown().contains("| 0–30 m | 1 | 100.00 | 100.00 |"));
+        assert!(report
+            .to_markdown()
+            .contains("| 0–30 m | 1 | 100.00 | 100.00 |"));
         for edges in [vec![30.0], vec![30.0, 10.0], vec![-1.0, 10.0]] {
             let config = EvalConfig {
                 ap_range_edges_m: edges,

@@ -112,10 +112,8 @@ impl ContinuousFusion {
         let per_cell = (contribution * geometry.valid.clone())
             .sum_dim(1) // [M, 1, C_b]
             .reshape([fused_cells, bev_channels]);
-        let with_zero_row = Tensor::cat(
-            vec![per_cell, Tensor::zeros([1, bev_channels], &device)],
-            0,
-        ); // [M + 1, C_b]
+        let with_zero_row =
+            Tensor::cat(vec![per_cell, Tensor::zeros([1, bev_channels], &device)], 0); // [M + 1, C_b]
         let fused = with_zero_row
             .select(0, geometry.row_of_cell.clone()) // [B·H·W, C_b]
             .reshape([batch, rows, cols, bev_channels])
@@ -456,7 +454,8 @@ impl FusionGeometry {
         let float = |data: &[f32], last: usize| {
             Tensor::from_data(TensorData::new(data.to_vec(), [m, k, last]), device)
         };
-        let int = |data: &[i64]| Tensor::from_data(TensorData::new(data.to_vec(), [data.len()]), device);
+        let int =
+            |data: &[i64]| Tensor::from_data(TensorData::new(data.to_vec(), [data.len()]), device);
         FusionTensors {
             batch: self.batch,
             cells: self.cells,
@@ -601,7 +600,10 @@ mod tests {
         // Cell (6, 5), the last fused, gathers from (5, 4): dx = −1 m, dy = −1 m, over 1.5 m.
         let corner = row(6 * 8 + 5);
         assert_eq!(corner, 8);
-        assert_eq!(&g.offsets[corner * 2 * 3..][..3], &[-1.0 / 1.5, -1.0 / 1.5, 0.5]);
+        assert_eq!(
+            &g.offsets[corner * 2 * 3..][..3],
+            &[-1.0 / 1.5, -1.0 / 1.5, 0.5]
+        );
         assert_eq!(g.valid[corner * 2 + 1], 0.0);
         // A far cell gets the zero row after the fused ones.
         assert_eq!(row(0), 9);

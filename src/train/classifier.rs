@@ -354,7 +354,8 @@ fn add_rows(
         } else {
             (stack(chunk, &net.input_format(), base.device())?, None)
         };
-        let (output, _) = net.detect_fused(batch.bev, planned.as_ref().map(PlannedCameras::batch))?;
+        let (output, _) =
+            net.detect_fused(batch.bev, planned.as_ref().map(PlannedCameras::batch))?;
         let [_, c, h, w] = output.features.dims();
         let stride = grid.rows() / h;
         let read = |t: Tensor<4>, what: &str| -> Result<Vec<f32>, TrainError> {

@@ -9,14 +9,12 @@ use crate::support;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use burn::module::Module;
 use interaction_transformer::bag::BagReader;
 use interaction_transformer::boxes::VehicleClass;
 use interaction_transformer::frontend::MapSource;
-use interaction_transformer::inference::{default_device, TrainedModel, CONFIG_FILE, WEIGHTS_FILE};
+use interaction_transformer::inference::{default_device, TrainedModel};
 use interaction_transformer::map::{Lanelet2Options, MapRaster};
 use interaction_transformer::metrics::AtRecall;
-use interaction_transformer::model::{try_init_seeded, ModelDescription};
 use interaction_transformer::pipeline::object_uuid;
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::replay::cameras_of_bags;
@@ -31,13 +29,17 @@ use interaction_transformer::ros::msgs::sensor_msgs::PointCloud2;
 use interaction_transformer::ros::msgs::RosMessage;
 use interaction_transformer::sim::{lanelet2_xml, World};
 use support::repo_root;
-use support::tiny::tiny_camera_model;
 
 /// The floor the committed weights must keep on `bags/sim_test_20001` (its frames include the
 /// first ones, whose sweep history is still filling up): at the Table I association IoU of
 /// 0.1, the detections find 70 % of the observable vehicles. The compact model's boxes are
 /// still poor at IoU 0.5 (see `docs/results.md`), so that is all a floor can ask of it today.
 const RECALL_FLOOR: f32 = 0.7;
+
+/// The most AP@0.5 stripping the camera from `bags/sim_test_20001` may cost the committed
+/// weights: the 0.7 points that dropping it cost against a LiDAR + map model of the same
+/// training on the test split (`docs/results.md`, *The camera stream*).
+const CAMERA_STRIPPED_MAX_AP_LOSS: f32 = 0.007;
 
 fn bag(name: &str) -> PathBuf {
     repo_root().join("bags").join(name)
@@ -107,7 +109,8 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 /// `committed_results` checks), and with the classification head's classes and probabilities.
 /// The CPU backend's row-band convolutions (`vendor/PATCHES.md`) add the same products in
 /// another order: the bytes changed again, the evaluation `itx replay --eval` prints did not.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x69ee_5d68_c293_7af1;
+/// Since the thirteenth stage the weights fuse the bag's front camera.
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0xc0b1_e8ca_7788_814f;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
@@ -335,42 +338,28 @@ fn two_replays_record_the_same_bytes() {
     assert_eq!(runs[0], runs[1]);
 }
 
-/// Weights with a camera stream (untrained, tiny) for the committed weights' BEV input, written
-/// as `itx train` writes a weights folder. Every detection is kept (score threshold 0), so the
-/// untrained head's scores, which the camera moves, reach the published actors.
-fn camera_weights(dir: &Path) -> ModelDescription {
-    let perception = model().config().perception.clone();
-    let mut model = tiny_camera_model(perception.bev.clone());
-    model.detector.decode.score_threshold = 0.0;
-    let description = ModelDescription { model, perception };
-    let device = default_device();
-    let net = try_init_seeded(&device, 5, || description.model.init(&device)).unwrap();
-    std::fs::write(
-        dir.join(CONFIG_FILE),
-        serde_json::to_string(&description).unwrap(),
-    )
-    .unwrap();
-    net.save_file(dir.join(WEIGHTS_FILE)).unwrap();
-    description
-}
-
+/// The committed weights fuse the bag's camera (`itx replay`) and run without it
+/// (`--no-cameras`): the camera changes what is published, and stripping it costs at most
+/// [`CAMERA_STRIPPED_MAX_AP_LOSS`] of AP@0.5.
 #[test]
-fn weights_with_a_camera_stream_fuse_the_bags_camera_and_run_without_it() {
-    let weights = tempfile::tempdir().unwrap();
-    let description = camera_weights(weights.path());
+fn the_committed_weights_fuse_the_bags_camera_and_run_without_it() {
     let source = bag("sim_test_20001");
-    let cameras = cameras_of_bags(std::slice::from_ref(&source)).unwrap();
-    assert_eq!(cameras, vec!["/camera_front".to_owned()]);
+    assert!(model().inference_net().has_image_stream());
+    assert_eq!(
+        cameras_of_bags(std::slice::from_ref(&source)).unwrap(),
+        vec!["/camera_front".to_owned()]
+    );
     let replay_with = |cameras: Vec<String>| {
-        let model = TrainedModel::load(weights.path(), &default_device()).unwrap();
+        let model = model();
         let config = PipelineConfig {
             cameras,
-            ..PipelineConfig::lidar_only(description.perception.clone())
+            ..PipelineConfig::lidar_only(model.config().perception.clone())
         };
         let mut pipeline = Pipeline::new(config, Some(Box::new(model))).unwrap();
         let out = tempfile::tempdir().unwrap();
         let options = HarnessOptions {
             record: Some(out.path().join("outputs")),
+            evaluate: true,
             ..HarnessOptions::default()
         };
         let summary =
@@ -378,16 +367,13 @@ fn weights_with_a_camera_stream_fuse_the_bags_camera_and_run_without_it() {
         let digest = outputs_digest(&recorded(&out.path().join("outputs")));
         (summary, digest)
     };
-    let (fused, fused_digest) = replay_with(cameras);
+    let (fused, fused_digest) =
+        replay_with(cameras_of_bags(std::slice::from_ref(&source)).unwrap());
     let (lidar, lidar_digest) = replay_with(Vec::new());
     println!("{fused}");
     assert_eq!(fused.prediction_errors, 0);
-    assert!(
-        fused.actors_published > 0,
-        "the untrained head's boxes are published"
-    );
-    assert_eq!(fused.frames_fused + fused.frames_lidar_only, fused.frames);
     // The 10 Hz camera is within the 50 ms tolerance of every 20 Hz sweep from its first image.
+    assert_eq!(fused.frames_fused + fused.frames_lidar_only, fused.frames);
     assert!(
         fused.frames_fused * 10 >= fused.frames * 8,
         "{} of {} frames fused",
@@ -401,5 +387,16 @@ fn weights_with_a_camera_stream_fuse_the_bags_camera_and_run_without_it() {
     assert_ne!(
         fused_digest, lidar_digest,
         "the camera changed what was published"
+    );
+    let ap50 = |summary: &HarnessSummary| {
+        summary.report.as_ref().unwrap().average_precision[0]
+            .ap
+            .unwrap()
+    };
+    assert!(
+        ap50(&lidar) >= ap50(&fused) - CAMERA_STRIPPED_MAX_AP_LOSS,
+        "AP@0.5 {:.3} fused, {:.3} with the camera stripped",
+        ap50(&fused),
+        ap50(&lidar)
     );
 }
