@@ -520,9 +520,10 @@ pub fn stack_with(
     })
 }
 
-/// [`stack_with`] for `net`, whose detector has a camera stream: `edit` may also drop or move
-/// each example's camera, and the cameras left are planned for fusion
-/// ([`InteractionTransformerNet::plan_cameras`]; `None` when none is left).
+/// [`stack_with`] for `net`: `edit` may also drop or move each example's camera, and, when its
+/// detector has a camera stream, the cameras left are planned for fusion
+/// ([`InteractionTransformerNet::plan_cameras`]; `None` when none is left or without a
+/// stream).
 pub fn stack_fused(
     examples: &[&Example],
     net: &InteractionTransformerNet,
@@ -532,10 +533,14 @@ pub fn stack_fused(
     let input = net.input_format();
     let [channels, rows, cols] = input.shape;
     let fusion_error = |e: NetError| DataError::Camera(e.to_string());
+    let fuses = net.has_image_stream();
     let (mut cameras, mut heights) = (Vec::new(), Vec::new());
     let batch = stack_each(examples, &input, device, |example, values, labels| {
         let mut camera = example.camera.clone();
         edit(values, labels, &mut camera);
+        if !fuses {
+            return Ok(());
+        }
         let frame = BevTensor {
             channels,
             rows,
@@ -546,6 +551,9 @@ pub fn stack_fused(
         cameras.push(camera);
         Ok(())
     })?;
+    if !fuses {
+        return Ok((batch, None));
+    }
     let views: Vec<Vec<CameraFrame<'_>>> = cameras
         .iter()
         .map(|camera| camera.iter().map(ExampleCamera::frame).collect())

@@ -199,14 +199,7 @@ pub(super) fn evaluate(frames: &[FrameEval], config: &EvalConfig) -> Report {
         let ranked = rank_split(&ranked_frames, &outcomes);
         (outcomes, ranked)
     };
-    let average_precision = config
-        .ap_ious
-        .iter()
-        .map(|&iou| ApAtIou {
-            iou,
-            ap: average_precision(&associate(iou).1, labels),
-        })
-        .collect();
+    let average_precision = ap_at_ious(&ranked_frames, labels, &config.ap_ious);
     let protocols = config
         .protocols
         .iter()
@@ -253,6 +246,16 @@ fn ranking(frames: &[RankedFrame], iou: f32) -> Vec<RankedDetection> {
     rank_split(frames, &outcomes)
 }
 
+/// AP at each of `ious` of `frames`' detections against their `labels` observable labels.
+fn ap_at_ious(frames: &[RankedFrame], labels: usize, ious: &[f32]) -> Vec<ApAtIou> {
+    ious.iter()
+        .map(|&iou| ApAtIou {
+            iou,
+            ap: average_precision(&ranking(frames, iou), labels),
+        })
+        .collect()
+}
+
 /// [`RangeAp`] of every band.
 fn range_ap(frames: &[FrameEval], config: &EvalConfig) -> Vec<RangeAp> {
     config
@@ -269,19 +272,11 @@ fn range_ap(frames: &[FrameEval], config: &EvalConfig) -> Vec<RangeAp> {
                 .map(|f| RankedFrame::keeping(f, in_band))
                 .collect();
             let labels = ranked.iter().map(RankedFrame::num_observable).sum();
-            let average_precision = config
-                .ap_ious
-                .iter()
-                .map(|&iou| ApAtIou {
-                    iou,
-                    ap: average_precision(&ranking(&ranked, iou), labels),
-                })
-                .collect();
             RangeAp {
                 from_m,
                 to_m,
                 labels,
-                average_precision,
+                average_precision: ap_at_ious(&ranked, labels, &config.ap_ious),
             }
         })
         .collect()
@@ -333,14 +328,7 @@ fn per_class_ap(frames: &[FrameEval], config: &EvalConfig) -> Vec<ClassAp> {
                 rank_frames(&any_frames, &config.region),
             );
             let labels: usize = own.iter().map(RankedFrame::num_observable).sum();
-            let average_precision = config
-                .ap_ious
-                .iter()
-                .map(|&iou| ApAtIou {
-                    iou,
-                    ap: average_precision(&ranking(&own, iou), labels),
-                })
-                .collect();
+            let average_precision = ap_at_ious(&own, labels, &config.ap_ious);
             let found_as_vehicle = config
                 .ap_ious
                 .iter()

@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{first_seeds, progress_bar, TrainConfig, TrainError, TrainParams};
 use crate::boxes::VehicleClass;
-use crate::dataset::{stack, stack_fused, Example, ExampleBuilder, FrameSelection};
+use crate::dataset::{stack_fused, Example, ExampleBuilder, FrameSelection};
 use crate::inference::{TrainedModel, CONFIG_FILE, WEIGHTS_FILE};
 use crate::model::classification_head::{
     ClassificationHead, ClassificationHeadConfig, CLASSES, SIZE_INPUTS,
@@ -343,17 +343,13 @@ fn add_rows(
     let radius_m = model.detector.targets.positive_radius_m;
     let refs: Vec<&Example> = examples.iter().collect();
     for chunk in refs.chunks(config.train.batch_size.max(1)) {
-        let (batch, planned) = if net.has_image_stream() {
-            let mut frame = 0usize;
-            stack_fused(chunk, net, base.device(), |_, _, camera| {
-                if frame % 2 == 1 {
-                    *camera = None; // LiDAR + map only, as without a camera
-                }
-                frame += 1;
-            })?
-        } else {
-            (stack(chunk, &net.input_format(), base.device())?, None)
-        };
+        let mut frame = 0usize;
+        let (batch, planned) = stack_fused(chunk, net, base.device(), |_, _, camera| {
+            if frame % 2 == 1 {
+                *camera = None; // LiDAR + map only, as without a camera
+            }
+            frame += 1;
+        })?;
         let (output, _) =
             net.detect_fused(batch.bev, planned.as_ref().map(PlannedCameras::batch))?;
         let [_, c, h, w] = output.features.dims();

@@ -7,7 +7,7 @@ use std::fmt;
 use burn::tensor::Device;
 
 use super::TrainError;
-use crate::dataset::{stack, stack_fused, Example};
+use crate::dataset::{stack_fused, Example};
 use crate::model::network::{ActorSource, InteractionTransformerNet};
 use crate::model::PlannedCameras;
 
@@ -47,11 +47,7 @@ pub fn validate(
     let (mut labels, mut detections, mut matched) = (0usize, 0usize, 0usize);
     let refs: Vec<&Example> = examples.iter().collect();
     for chunk in refs.chunks(batch_size.max(1)) {
-        let (batch, planned) = if model.has_image_stream() {
-            stack_fused(chunk, model, device, |_, _, _| {})?
-        } else {
-            (stack(chunk, &model.input_format(), device)?, None)
-        };
+        let (batch, planned) = stack_fused(chunk, model, device, |_, _, _| {})?;
         let cameras = planned.as_ref().map(PlannedCameras::batch);
         let loss = model.forward_train_fused(
             batch.bev.clone(),
