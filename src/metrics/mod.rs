@@ -12,6 +12,7 @@ mod breakdown;
 mod collision;
 mod error;
 mod fixed_recall;
+mod localization;
 mod matching;
 mod report;
 mod sensor_figures;
@@ -23,6 +24,7 @@ pub use breakdown::{
 };
 pub(crate) use collision::worst_future_iou;
 pub use error::MetricsError;
+pub use localization::{BoxComponent, ComponentError, LocalizationReport};
 pub use report::{
     ApAtIou, AtRecall, ClassAp, CollisionRate, Displacement, ProtocolReport, RecallMetrics,
     RecallReport, Report,

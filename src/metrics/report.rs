@@ -3,6 +3,7 @@
 
 use super::average_precision::average_precision;
 use super::fixed_recall::{at_recall, Association};
+use super::localization::{localization, LocalizationReport};
 use super::matching::{rank_split, Outcome, RankedDetection, RankedFrame};
 use super::{DisplacementMetric, EvalConfig, EvalRegion, FrameEval};
 use crate::boxes::BevBox;
@@ -30,6 +31,10 @@ pub struct Report {
     /// AP in each distance band of [`EvalConfig::ap_range_edges_m`].
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub by_range: Vec<RangeAp>,
+    /// How the true positives at the lowest AP IoU fall short of the highest; `None` with
+    /// fewer than two AP IoUs or no true positive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub localization: Option<LocalizationReport>,
 }
 
 /// Detection AP of the detections and labels centred `from_m` ≤ distance < `to_m` from the
@@ -237,7 +242,16 @@ pub(super) fn evaluate(frames: &[FrameEval], config: &EvalConfig) -> Report {
         protocols,
         per_class: per_class_ap(frames, config),
         by_range: range_ap(frames, config),
+        localization: loosest_and_strictest(&config.ap_ious)
+            .and_then(|(loose, strict)| localization(&ranked_frames, loose, strict)),
     }
+}
+
+/// The lowest and highest of `ious`, if they differ.
+fn loosest_and_strictest(ious: &[f32]) -> Option<(f32, f32)> {
+    let loose = ious.iter().copied().reduce(f32::min)?;
+    let strict = ious.iter().copied().reduce(f32::max)?;
+    (strict > loose).then_some((loose, strict))
 }
 
 /// The split's detections by descending score with their outcomes at `iou`.
@@ -500,6 +514,9 @@ impl Report {
         if !self.per_class.is_empty() {
             text += &format!("\n\n### AP per class\n\n{}", self.per_class_table());
         }
+        if let Some(localization) = &self.localization {
+            text += &format!("\n\n### Box errors\n\n{}", localization.to_markdown());
+        }
         text
     }
 
@@ -621,6 +638,9 @@ impl fmt::Display for Report {
         }
         if !self.per_class.is_empty() {
             write!(f, "\nAP per class\n{}", self.per_class_table())?;
+        }
+        if let Some(localization) = &self.localization {
+            write!(f, "\nBox errors\n{}", localization.to_markdown())?;
         }
         Ok(())
     }
