@@ -30,6 +30,14 @@ pub fn sum_of_largest(losses: Tensor<1>, keep: usize) -> Tensor<1> {
     losses.select(0, indices).sum() // [1]
 }
 
+/// Huber loss of `error` elementwise: ½ e² / β below `beta`, |e| − ½ β above, in the
+/// mask-free form ½ m² / β + (|e| − m) with m = min(|e|, β).
+pub fn smooth_l1<const D: usize>(error: Tensor<D>, beta: f32) -> Tensor<D> {
+    let magnitude = error.abs();
+    let quadratic = magnitude.clone().clamp_max(beta);
+    quadratic.clone().square() * (0.5 / beta) + (magnitude - quadratic)
+}
+
 #[derive(Config, Debug, PartialEq)]
 pub struct DetectionLossConfig {
     /// Hard negatives kept per positive.
@@ -42,6 +50,11 @@ pub struct DetectionLossConfig {
     pub classification_weight: f32,
     #[config(default = 1.0)]
     pub box_weight: f32,
+    /// The box regression per target: the paper's ℓ2 with `None`; with `Some(β)` the smooth
+    /// ℓ1 (Huber) loss of PIXOR and PointPillars, quadratic below β and linear above, so the
+    /// large offsets of cells far from a centre pull less and a small error keeps its pull.
+    #[config(default = "None")]
+    pub box_smooth_l1_beta: Option<f32>,
     #[config(default = 1.0)]
     pub flip_weight: f32,
 }
@@ -78,7 +91,12 @@ impl DetectionLossConfig {
 
         let boxes = head_output.clone().narrow(1, channel::DX, 6); // [B, 6, H, W]
         let box_targets = targets.boxes.clone().narrow(1, 0, 6); // [B, 6, H, W]
-        let box_regression = ((boxes - box_targets).square() * positive.clone()).sum() / normalizer;
+        let error = boxes - box_targets;
+        let per_target = match self.box_smooth_l1_beta {
+            None => error.square(),
+            Some(beta) => smooth_l1(error, beta),
+        };
+        let box_regression = (per_target * positive.clone()).sum() / normalizer;
 
         let flip = head_output.narrow(1, channel::FLIP, 1); // [B, 1, H, W]
         let flip_target = targets.boxes.clone().narrow(1, 6, 1); // [B, 1, H, W]

@@ -32,6 +32,9 @@ pub struct ModelParams {
     /// Weight of the ℓ2 box regression in L_detect (paper §III-E: "the weighted sum of three
     /// losses"); classification and the orientation flip keep weight 1.
     pub box_weight: f32,
+    /// β [m, and log-size and sin/cos units] of a smooth ℓ1 box regression instead of the
+    /// paper's ℓ2; `None`: ℓ2.
+    pub box_smooth_l1_beta: Option<f32>,
     /// Weight of the collision term of the prediction loss (§III-E gives none; the committed
     /// model's last stage uses the one chosen on val-interact, `docs/results.md`).
     pub collision_weight: f32,
@@ -73,6 +76,7 @@ impl Default for ModelParams {
             preset: ModelPreset::Compact,
             prediction_weight: 1.0,
             box_weight: 1.0,
+            box_smooth_l1_beta: None,
             collision_weight: 1.0,
             max_actors_per_sample: 128,
             camera: None,
@@ -81,6 +85,17 @@ impl Default for ModelParams {
 }
 
 impl ModelParams {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if let Some(beta) = self.box_smooth_l1_beta {
+            if !(beta.is_finite() && beta > 0.0) {
+                return Err(ConfigError::Invalid(format!(
+                    "model.box_smooth_l1_beta must be finite and positive, got {beta}"
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// The model for `perception`'s BEV input.
     pub fn model_config(&self, perception: &PerceptionConfig) -> ModelConfig {
         let bev = perception.bev.clone();
@@ -98,6 +113,7 @@ impl ModelParams {
             ));
         }
         config.detector.loss.box_weight = self.box_weight;
+        config.detector.loss.box_smooth_l1_beta = self.box_smooth_l1_beta;
         config.prediction_loss.collision_weight = self.collision_weight;
         config
             .with_prediction_weight(self.prediction_weight)
@@ -234,6 +250,7 @@ pub fn read_sections(
 ) -> Result<(PerceptionConfig, ModelParams, TrainParams), ConfigError> {
     let perception = PerceptionConfig::from_params(params)?;
     let model: ModelParams = params.section("model")?;
+    model.validate()?;
     let train: TrainParams = params.section("train")?;
     train.validate()?;
     Ok((perception, model, train))
@@ -242,6 +259,17 @@ pub fn read_sections(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_smooth_l1_beta_must_be_positive() {
+        for (value, ok) in [("0.1", true), ("0.0", false), ("-1.0", false)] {
+            let mut params = RosParams::default();
+            params
+                .set_override(&format!("model.box_smooth_l1_beta:={value}"))
+                .unwrap();
+            assert_eq!(read_sections(&params).is_ok(), ok, "{value}");
+        }
+    }
 
     #[test]
     fn the_frame_selection_is_read_by_name() {

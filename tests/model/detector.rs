@@ -603,6 +603,21 @@ fn detection_loss_on_a_hand_computed_case() {
     assert!((scalar(loss.orientation_flip) - flip).abs() < 1e-5);
     assert!((scalar(loss.total) - (classification + 2.0 * box_l2 + flip)).abs() < 1e-4);
 
+    // Smooth ℓ1 at β = 0.5: the 0.2 and 0.1 offsets are quadratic (e² / 2β), the rest linear.
+    let huber = |e: f32| {
+        let e = e.abs();
+        if e < 0.5 {
+            e * e
+        } else {
+            e - 0.25
+        }
+    };
+    let box_smooth_l1 =
+        huber(0.2) + huber(0.1) + huber(1.0 - 2f32.ln()) + huber(1.0 - 4f32.ln()) + huber(1.0);
+    let smooth = config.clone().with_box_smooth_l1_beta(Some(0.5));
+    let loss = smooth.loss(head.clone(), &tensors);
+    assert!((scalar(loss.box_regression) - box_smooth_l1).abs() < 1e-5);
+
     // Ratio 2 keeps the two hardest negatives (logits 3 and 1).
     let loss = config.with_negative_ratio(2.0).loss(head, &tensors);
     let classification = bce(0.0, 1.0) + bce(3.0, 0.0) + bce(1.0, 0.0);
