@@ -109,8 +109,9 @@ fn named_params(module: &impl ModuleSnapshot) -> HashMap<String, Vec<f32>> {
 #[test]
 fn a_tiny_detector_overfits_a_tiny_batch_and_reloads_exactly() {
     let device = default_device().autodiff();
-    // A fixed initialisation: the check below asks for boxes good to IoU 0.5 after 60 steps,
-    // which some random draws reach later than others.
+    // A fixed initialisation. Tests running beside this one draw from the same device RNG,
+    // so under load the draw can still differ: at 60 steps 3 of 12 seeds missed the IoU 0.5
+    // check below, at 120 none did.
     let config = tiny_config(4);
     let mut model = try_init_seeded(&device, 1, || config.init(&device)).expect("valid config");
     let (bev, labels) = scene();
@@ -122,9 +123,9 @@ fn a_tiny_detector_overfits_a_tiny_batch_and_reloads_exactly() {
     let mut optimizer = AdamConfig::new().init();
     let started = Instant::now();
     let mut losses = Vec::new();
-    // 60 steps: the loss falls 10× in about 20; the rest lets the batch-norm running
+    // 120 steps: the loss falls 10× in about 20-30; the rest lets the batch-norm running
     // statistics (momentum 0.1) settle for the inference check below.
-    for _ in 0..60 {
+    for _ in 0..120 {
         let head = model.forward(input.clone(), None).head;
         let loss = config.loss.loss(head, &targets).total;
         losses.push(floats(loss.clone().into_data())[0]);
