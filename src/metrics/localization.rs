@@ -147,6 +147,7 @@ pub(super) fn localization(
         return None;
     }
     let share = |hits: usize| hits as f32 / pairs.len() as f32;
+    let ious: Vec<f32> = pairs.iter().map(|(d, l)| d.iou(l)).collect();
     let reaches = |d: &BevBox, l: &BevBox| d.iou(l) >= target_iou;
     let errors = BoxComponent::ALL
         .into_iter()
@@ -169,8 +170,8 @@ pub(super) fn localization(
         match_iou,
         target_iou,
         matched: pairs.len(),
-        mean_iou: pairs.iter().map(|(d, l)| d.iou(l)).sum::<f32>() / pairs.len() as f32,
-        reach_target: share(pairs.iter().filter(|(d, l)| reaches(d, l)).count()),
+        mean_iou: ious.iter().sum::<f32>() / pairs.len() as f32,
+        reach_target: share(ious.iter().filter(|&&iou| iou >= target_iou).count()),
         errors,
     })
 }

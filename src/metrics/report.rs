@@ -196,20 +196,12 @@ pub(super) fn evaluate(frames: &[FrameEval], config: &EvalConfig) -> Report {
     let ranked_frames = rank_frames(frames, &config.region);
     let labels: usize = ranked_frames.iter().map(RankedFrame::num_observable).sum();
     let in_region: usize = ranked_frames.iter().map(|f| f.ground_truth.len()).sum();
-    let associate = |min_iou: f32| {
-        let outcomes: Vec<_> = ranked_frames
-            .par_iter()
-            .map(|f| f.match_at(min_iou))
-            .collect();
-        let ranked = rank_split(&ranked_frames, &outcomes);
-        (outcomes, ranked)
-    };
     let average_precision = ap_at_ious(&ranked_frames, labels, &config.ap_ious);
     let protocols = config
         .protocols
         .iter()
         .map(|protocol| {
-            let (outcomes, ranked) = associate(protocol.association_iou);
+            let (outcomes, ranked) = associate(&ranked_frames, protocol.association_iou);
             let split = Association {
                 frames: &ranked_frames,
                 outcomes: &outcomes,
@@ -254,10 +246,17 @@ fn loosest_and_strictest(ious: &[f32]) -> Option<(f32, f32)> {
     (strict > loose).then_some((loose, strict))
 }
 
+/// Each frame's outcomes at association IoU `iou`, and the split's detections by descending
+/// score with them.
+fn associate(frames: &[RankedFrame], iou: f32) -> (Vec<Vec<Outcome>>, Vec<RankedDetection>) {
+    let outcomes: Vec<_> = frames.par_iter().map(|f| f.match_at(iou)).collect();
+    let ranked = rank_split(frames, &outcomes);
+    (outcomes, ranked)
+}
+
 /// The split's detections by descending score with their outcomes at `iou`.
 fn ranking(frames: &[RankedFrame], iou: f32) -> Vec<RankedDetection> {
-    let outcomes: Vec<_> = frames.par_iter().map(|f| f.match_at(iou)).collect();
-    rank_split(frames, &outcomes)
+    associate(frames, iou).1
 }
 
 /// AP at each of `ious` of `frames`' detections against their `labels` observable labels.
