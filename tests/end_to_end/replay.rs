@@ -345,10 +345,8 @@ fn two_replays_record_the_same_bytes() {
 fn the_committed_weights_fuse_the_bags_camera_and_run_without_it() {
     let source = bag("sim_test_20001");
     assert!(model().inference_net().has_image_stream());
-    assert_eq!(
-        cameras_of_bags(std::slice::from_ref(&source)).unwrap(),
-        vec!["/camera_front".to_owned()]
-    );
+    let cameras = cameras_of_bags(std::slice::from_ref(&source)).unwrap();
+    assert_eq!(cameras, vec!["/camera_front".to_owned()]);
     let replay_with = |cameras: Vec<String>| {
         let model = model();
         let config = PipelineConfig {
@@ -367,8 +365,7 @@ fn the_committed_weights_fuse_the_bags_camera_and_run_without_it() {
         let digest = outputs_digest(&recorded(&out.path().join("outputs")));
         (summary, digest)
     };
-    let (fused, fused_digest) =
-        replay_with(cameras_of_bags(std::slice::from_ref(&source)).unwrap());
+    let (fused, fused_digest) = replay_with(cameras);
     let (lidar, lidar_digest) = replay_with(Vec::new());
     println!("{fused}");
     assert_eq!(fused.prediction_errors, 0);
