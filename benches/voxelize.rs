@@ -1,6 +1,7 @@
 //! Voxelizing 10 sweeps × 35 000 points into the paper's 640 × 640 BEV grid (0.156 m,
 //! 8 Z bins per sweep, 82 channels), with the map channels copied in; the same with no points
-//! (the fixed cost of clearing the tensor and copying the map); and the compact 256 × 256 grid.
+//! (the fixed cost of clearing the tensor and copying the map); and the compact 256 × 256 grid,
+//! with the map and without it (the ground then estimated from the points).
 //! Run: `cargo bench --bench voxelize`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -33,7 +34,13 @@ fn sweeps() -> Vec<Vec<[f32; 3]>> {
         .collect()
 }
 
-fn bench_config(c: &mut Criterion, name: &str, config: VoxelizerConfig, sweeps: &[Vec<[f32; 3]>]) {
+fn bench_config(
+    c: &mut Criterion,
+    name: &str,
+    config: VoxelizerConfig,
+    sweeps: &[Vec<[f32; 3]>],
+    with_map: bool,
+) {
     let voxelizer = Voxelizer::new(config).unwrap();
     let inputs: Vec<SweepInput> = sweeps
         .iter()
@@ -56,7 +63,7 @@ fn bench_config(c: &mut Criterion, name: &str, config: VoxelizerConfig, sweeps: 
         sweeps.iter().map(Vec::len).sum::<usize>() as u64,
     ));
     group.bench_function(name, |b| {
-        b.iter(|| voxelizer.voxelize(&inputs, Some(map), &mut out))
+        b.iter(|| voxelizer.voxelize(&inputs, with_map.then_some(map), &mut out))
     });
     group.finish();
 }
@@ -76,9 +83,18 @@ fn bench_voxelize(c: &mut Criterion) {
         z_bin_m: 1.0,
         ..VoxelizerConfig::default()
     };
-    bench_config(c, "paper_640x640x82_10x35k_points", paper.clone(), &points);
-    bench_config(c, "paper_640x640x82_no_points", paper, &empty);
-    bench_config(c, "compact_256x256x42_10x35k_points", compact, &points);
+    bench_config(
+        c,
+        "paper_640x640x82_10x35k_points",
+        paper.clone(),
+        &points,
+        true,
+    );
+    bench_config(c, "paper_640x640x82_no_points", paper, &empty, true);
+    let compact_points = "compact_256x256x42_10x35k_points";
+    bench_config(c, compact_points, compact.clone(), &points, true);
+    let no_map = format!("{compact_points}_no_map_ground_estimated");
+    bench_config(c, &no_map, compact, &points, false);
 }
 
 criterion_group!(benches, bench_voxelize);

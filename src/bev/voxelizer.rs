@@ -19,6 +19,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::ground::{GroundEstimateConfig, LowestReturns};
 use super::BevGeometry;
 
 /// Settings of the BEV input representation.
@@ -36,8 +37,12 @@ pub struct VoxelizerConfig {
     pub max_sweeps: usize,
     /// Append the map's `road` and `lane` rasters as two channels.
     pub map_channels: bool,
-    /// Ground height in `base_link` [m] assumed where the map has no elevation.
+    /// Ground height in `base_link` [m] assumed where the map has no elevation and no
+    /// estimate is made; the ego's own cell in the estimate.
     pub default_ground_z_m: f32,
+    /// The ground estimated from the returns where the map has no elevation
+    /// ([`super::ground`]).
+    pub ground: GroundEstimateConfig,
 }
 
 impl Default for VoxelizerConfig {
@@ -50,6 +55,7 @@ impl Default for VoxelizerConfig {
             max_sweeps: 10,
             map_channels: true,
             default_ground_z_m: 0.0,
+            ground: GroundEstimateConfig::default(),
         }
     }
 }
@@ -130,6 +136,9 @@ impl VoxelizerConfig {
                 self.default_ground_z_m,
                 "a finite value in m",
             );
+        }
+        if let Some((key, value, expected)) = self.ground.invalid() {
+            return bad(key, value, expected);
         }
         let elements = g
             .rows()
@@ -224,6 +233,19 @@ fn floor(x: f32) -> isize {
     }
 }
 
+/// The sweep's points in the newest `base_link` [m]. An f32 transform: the points are f32
+/// and metre-scale offsets keep full precision.
+fn base_link_points<'a>(sweep: &SweepInput<'a>) -> impl Iterator<Item = [f32; 3]> + 'a {
+    let m = sweep.base_from_sensor.to_homogeneous().cast::<f32>();
+    sweep.xyz_m.iter().map(move |p| {
+        [
+            m[(0, 0)] * p[0] + m[(0, 1)] * p[1] + m[(0, 2)] * p[2] + m[(0, 3)],
+            m[(1, 0)] * p[0] + m[(1, 1)] * p[1] + m[(1, 2)] * p[2] + m[(1, 3)],
+            m[(2, 0)] * p[0] + m[(2, 1)] * p[1] + m[(2, 2)] * p[2] + m[(2, 3)],
+        ]
+    })
+}
+
 /// Turns motion-compensated sweeps and map rasters into the BEV input tensor.
 #[derive(Debug, Clone)]
 pub struct Voxelizer {
@@ -268,9 +290,13 @@ impl Voxelizer {
             "BevTensor does not come from this voxelizer's new_tensor()"
         );
         let plane = rows * cols;
-        let ground = map.map(|m| m.ground_z_m).filter(|g| g.len() == plane);
-        let (lidar, map_part) = out.data.split_at_mut(cfg.max_sweeps * bins * plane);
         let used = sweeps.len().min(cfg.max_sweeps);
+        let mapped = map.map(|m| m.ground_z_m).filter(|g| g.len() == plane);
+        let estimated = (cfg.ground.enabled
+            && mapped.is_none_or(|g| g.iter().any(|z| !z.is_finite())))
+        .then(|| self.estimate_ground(&sweeps[..used], mapped));
+        let ground = estimated.as_deref().or(mapped);
+        let (lidar, map_part) = out.data.split_at_mut(cfg.max_sweeps * bins * plane);
         let binned: usize = lidar
             .par_chunks_mut(bins * plane)
             .enumerate()
@@ -298,6 +324,30 @@ impl Voxelizer {
             points_binned: binned,
             sweeps_ignored: sweeps.len() - used,
         }
+    }
+
+    /// The ground in `base_link` [m] at every cell: the map's elevation where it has one, the
+    /// estimate from the sweeps' returns elsewhere.
+    fn estimate_ground(&self, sweeps: &[SweepInput<'_>], mapped: Option<&[f32]>) -> Vec<f32> {
+        let cfg = &self.config;
+        let fresh = || LowestReturns::new(&cfg.grid, &cfg.ground, cfg.default_ground_z_m);
+        let lowest = sweeps
+            .par_iter()
+            .map(|sweep| {
+                let mut lowest = fresh();
+                base_link_points(sweep).for_each(|p| lowest.add(p));
+                lowest
+            })
+            .reduce(fresh, LowestReturns::merge);
+        let mut ground = lowest.estimate(&cfg.grid);
+        if let Some(mapped) = mapped {
+            for (estimate, &map_z) in ground.iter_mut().zip(mapped) {
+                if map_z.is_finite() {
+                    *estimate = map_z;
+                }
+            }
+        }
+        ground
     }
 
     /// Adds one sweep's points to its `[z_bins, H, W]` block; returns how many were binned.
@@ -346,13 +396,8 @@ impl Voxelizer {
         let (rows, cols) = (g.rows(), g.cols());
         let inv_res = 1.0 / g.resolution_m;
         let inv_bin = 1.0 / cfg.z_bin_m;
-        // f32 transform: the points are f32 and metre-scale offsets keep full precision.
-        let m = sweep.base_from_sensor.to_homogeneous().cast::<f32>();
         let mut out = Vec::with_capacity(sweep.xyz_m.len());
-        for p in sweep.xyz_m {
-            let x = m[(0, 0)] * p[0] + m[(0, 1)] * p[1] + m[(0, 2)] * p[2] + m[(0, 3)];
-            let y = m[(1, 0)] * p[0] + m[(1, 1)] * p[1] + m[(1, 2)] * p[2] + m[(1, 3)];
-            let z = m[(2, 0)] * p[0] + m[(2, 1)] * p[1] + m[(2, 2)] * p[2] + m[(2, 3)];
+        for [x, y, z] in base_link_points(sweep) {
             let u = (x - g.x_min_m) * inv_res - 0.5;
             let v = (y - g.y_min_m) * inv_res - 0.5;
             if !(u >= -0.5 && v >= -0.5 && u < rows as f32 - 0.5 && v < cols as f32 - 0.5) {
@@ -422,6 +467,10 @@ pub(crate) mod tests {
             max_sweeps: 2,
             map_channels: true,
             default_ground_z_m: 0.0,
+            ground: GroundEstimateConfig {
+                enabled: false,
+                ..GroundEstimateConfig::default()
+            },
         }
     }
 
@@ -538,6 +587,56 @@ pub(crate) mod tests {
         );
         assert_eq!(out.channel(4), road.as_slice());
         assert_eq!(out.channel(5), lane.as_slice());
+    }
+
+    #[test]
+    fn without_a_map_the_ground_is_estimated_from_the_returns() {
+        // A road falling 5 % ahead, and one return 1.5 m above it at x 15.5 m, y 0.5 m (a cell
+        // centre): 0.725 m above base_link, where the road itself is below the Z range.
+        let rise = |x: f32| -0.05 * x;
+        let mut points = Vec::new();
+        for i in -36..=36 {
+            for j in -36..=36 {
+                let (x, y) = (i as f32 * 0.5, j as f32 * 0.5);
+                if (3.0..18.0).contains(&x.hypot(y)) {
+                    points.push([x, y, rise(x)]);
+                }
+            }
+        }
+        points.push([15.5, 0.5, rise(15.5) + 1.5]);
+        let sweep = SweepInput {
+            base_from_sensor: Isometry3::identity(),
+            xyz_m: &points,
+        };
+        let mut config = VoxelizerConfig {
+            grid: BevGeometry {
+                x_min_m: -20.0,
+                x_max_m: 20.0,
+                y_min_m: -20.0,
+                y_max_m: 20.0,
+                resolution_m: 1.0,
+            },
+            max_sweeps: 1,
+            map_channels: false,
+            ..small_config()
+        };
+        let cell = (35, 20); // row of x 15…16 m, column of y 0…1 m
+        config.ground.enabled = true;
+        let vox = Voxelizer::new(config.clone()).unwrap();
+        let mut out = vox.new_tensor();
+        vox.voxelize(&[sweep], None, &mut out);
+        assert!(
+            (at(&out, 1, cell.0, cell.1) - 1.0).abs() < 0.1,
+            "1.5 m above the estimated road (within 10 cm) → bin 1's centre: {}",
+            at(&out, 1, cell.0, cell.1)
+        );
+        config.ground.enabled = false;
+        let vox = Voxelizer::new(config).unwrap();
+        vox.voxelize(&[sweep], None, &mut out);
+        assert!(
+            (at(&out, 1, cell.0, cell.1) - 0.225).abs() < 1e-4,
+            "a flat ground puts it 0.725 m up, 0.225 of the way into bin 1"
+        );
     }
 
     #[test]

@@ -26,8 +26,12 @@ const MAX_CAMERA_JITTER_M: f64 = 1.0;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Augmentation {
-    /// The map's `road` and `lane` channels zeroed: the frame as the node builds it with no map.
+    /// The map's `road` and `lane` channels zeroed (its elevation still subtracted).
     pub map_dropout: f64,
+    /// Share of the training frames built, once when they are cached, exactly as the node
+    /// builds a frame with no map: road and lane zero, and the ground estimated from the
+    /// returns (`bev.ground`) instead of the map's elevation.
+    pub map_free: f64,
     /// Mirrored about `base_link`'s x axis (y → −y, yaw → −yaw, futures too). Needs a grid
     /// symmetric in y.
     pub lateral_flip: f64,
@@ -59,6 +63,7 @@ impl Default for Augmentation {
     fn default() -> Self {
         Self {
             map_dropout: 0.0,
+            map_free: 0.0,
             lateral_flip: 0.0,
             sweep_dropout: 0.0,
             single_sweep: 0.0,
@@ -79,6 +84,7 @@ impl Augmentation {
         let bad = |what: &str| Err(ConfigError::Invalid(format!("train.augment.{what}")));
         for (name, p) in [
             ("map_dropout", self.map_dropout),
+            ("map_free", self.map_free),
             ("lateral_flip", self.lateral_flip),
             ("sweep_dropout", self.sweep_dropout),
             ("single_sweep", self.single_sweep),

@@ -9,6 +9,7 @@ use std::ops::Range;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use nalgebra::{Isometry3, Point3, Quaternion as NaQuaternion, UnitQuaternion, Vector3};
+use rand::{rngs::StdRng, Rng, SeedableRng};
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -231,6 +232,8 @@ pub struct ExampleBuilder {
     map: MapSource,
     /// The image stream's input size `[width, height]` [px]: build the samples' cameras too.
     camera_input_px: Option<[u32; 2]>,
+    /// Share of [`Self::examples`]' frames built with no map, and the seed of that draw.
+    map_free: Option<(f64, u64)>,
 }
 
 impl ExampleBuilder {
@@ -243,6 +246,7 @@ impl ExampleBuilder {
             perception,
             map: MapSource::Messages,
             camera_input_px: None,
+            map_free: None,
         })
     }
 
@@ -258,6 +262,16 @@ impl ExampleBuilder {
     /// Builds every frame as the node does with no map (zero map channels).
     pub fn without_map(self) -> Self {
         self.with_map_source(MapSource::Without)
+    }
+
+    /// Builds a `share` of [`Self::examples`]' frames with no map (the draw seeded by `seed`
+    /// and the scene's seed, so the same frames each time): how training meets the node's
+    /// map-free frames, whose ground is estimated rather than the map's.
+    pub fn with_map_free_share(self, share: f64, seed: u64) -> Self {
+        Self {
+            map_free: (share > 0.0).then_some((share, seed)),
+            ..self
+        }
     }
 
     /// Builds every frame with the map from `map` instead of the sample's GridMap.
@@ -343,21 +357,35 @@ impl ExampleBuilder {
         frames_per_scene: usize,
         selection: FrameSelection,
     ) -> Result<Vec<Example>, DataError> {
+        let map_free = self.clone().without_map();
         let scenes: Vec<Result<Vec<Example>, DataError>> = seeds
             .into_par_iter()
             .map(|seed| {
                 let mut selector = FrameSelector::new(selection);
                 let mut examples = Vec::new();
                 let with_camera = self.camera_input_px.is_some();
+                let mut draw = self
+                    .map_free
+                    .map(|(share, draw_seed)| (share, StdRng::seed_from_u64(draw_seed ^ seed)));
+                let mut example = |kept: &TrainingSample| {
+                    let without_map = draw
+                        .as_mut()
+                        .is_some_and(|(share, rng)| rng.random_bool(*share));
+                    if without_map {
+                        map_free.example(kept)
+                    } else {
+                        self.example(kept)
+                    }
+                };
                 let samples =
                     scene_samples(&scenes.scene(seed), seed, frames_per_scene, with_camera)?;
                 for sample in samples {
                     for (_, kept) in selector.push(sample?) {
-                        examples.push(self.example(&kept)?);
+                        examples.push(example(&kept)?);
                     }
                 }
                 for (_, kept) in selector.finish() {
-                    examples.push(self.example(&kept)?);
+                    examples.push(example(&kept)?);
                 }
                 Ok(examples)
             })

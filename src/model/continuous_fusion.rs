@@ -209,7 +209,8 @@ pub enum FusionError {
 
 /// Per feature cell (`stride` × `stride` BEV cells, row-major), the mean height in `base_link`
 /// [m] of the newest sweep's points: the occupancy-weighted mean of its Z-bin centres above
-/// the ground plus `default_ground_z_m` (the map's ground elevation is not kept in the tensor),
+/// the ground plus `default_ground_z_m` (the ground the voxelizer subtracted, the map's or its
+/// estimate, is not kept in the tensor),
 /// `None` where the newest sweep has no point.
 pub fn occupied_cell_heights(
     bev: &BevTensor,

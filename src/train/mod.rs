@@ -329,12 +329,15 @@ fn train_whole_network(
     let data = FrameData {
         augment: config.train.augment.clone(),
         seed: config.train.seed,
-        train: builder.examples(
-            &config.training_scenes(frames),
-            config.train_seeds(),
-            frames,
-            config.train.frame_selection,
-        )?,
+        train: builder
+            .clone()
+            .with_map_free_share(config.train.augment.map_free, config.train.seed)
+            .examples(
+                &config.training_scenes(frames),
+                config.train_seeds(),
+                frames,
+                config.train.frame_selection,
+            )?,
         val: builder.examples(
             &config.validation_scenes(frames),
             config.val_seeds(),

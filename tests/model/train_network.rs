@@ -70,6 +70,23 @@ fn state(stamp_ns: i64, x: f64, y: f64, yaw: f64) -> ActorState {
 }
 
 #[test]
+fn map_free_training_frames_are_built_as_the_node_builds_frames_without_a_map() {
+    let builder = ExampleBuilder::new(tiny_perception()).unwrap();
+    let draw = SceneDraw::fixed(scene());
+    let bevs = |b: ExampleBuilder| -> Vec<Vec<f32>> {
+        b.examples(&draw, 0..1, 2, FrameSelection::All)
+            .unwrap()
+            .iter()
+            .map(|e| e.bev.to_dense())
+            .collect()
+    };
+    let with_map = bevs(builder.clone());
+    let without_map = bevs(builder.clone().without_map());
+    assert_ne!(with_map, without_map, "the scene's map shows in its frames");
+    assert_eq!(bevs(builder.with_map_free_share(1.0, 7)), without_map);
+}
+
+#[test]
 fn the_interact_selection_trains_on_exactly_the_frames_around_blocking_events() {
     // 20 s of traffic: seed 9 has a blocking event among its first ten frames, seed 8 none.
     let template = SimConfig::default().scene_for_samples(tiny_perception().bev.max_sweeps, 10);

@@ -41,7 +41,7 @@ fn config() -> PerceptionConfig {
             z_bin_m: 1.0,
             max_sweeps: 3,
             map_channels: true,
-            default_ground_z_m: 0.0,
+            ..VoxelizerConfig::default()
         },
         ..Default::default()
     }
