@@ -106,11 +106,14 @@ impl Coarse {
         }
     }
 
+    /// The cell holding (`x_m`, `y_m`). Once per return, so no `floor` (a libm call on
+    /// baseline x86-64) and no division: coordinates ≥ 0 truncate to their floor.
+    #[inline]
     fn cell(&self, x_m: f32, y_m: f32) -> Option<usize> {
-        let r = ((x_m - self.x_min_m) / self.cell_m).floor();
-        let c = ((y_m - self.y_min_m) / self.cell_m).floor();
-        (r >= 0.0 && c >= 0.0 && (r as usize) < self.rows && (c as usize) < self.cols)
-            .then(|| r as usize * self.cols + c as usize)
+        let inv = 1.0 / self.cell_m;
+        let (u, v) = ((x_m - self.x_min_m) * inv, (y_m - self.y_min_m) * inv);
+        (u >= 0.0 && v >= 0.0 && u < self.rows as f32 && v < self.cols as f32)
+            .then(|| u as usize * self.cols + v as usize)
     }
 
     /// Centre of coarse cell `i` in `base_link` [m].
@@ -176,12 +179,31 @@ impl LowestReturns {
         };
         let surface = fill(&accepted, &coarse, default_ground_z_m);
         let (low, high) = self.band_m;
-        let mut out = Vec::with_capacity(grid.rows() * grid.cols());
-        for r in 0..grid.rows() {
-            for c in 0..grid.cols() {
-                let (x, y) = grid.cell_centre(r, c);
-                out.push(bilinear(&surface, &coarse, x, y).clamp(low, high));
-            }
+        // Bilinear between coarse cell centres is separable: each BEV row's (and column's)
+        // two coarse neighbours and weight are computed once.
+        let rows = axis_weights(
+            grid.rows(),
+            coarse.rows,
+            |r| grid.cell_centre(r, 0).0,
+            |x| (x - coarse.x_min_m) / coarse.cell_m,
+        );
+        let cols = axis_weights(
+            grid.cols(),
+            coarse.cols,
+            |c| grid.cell_centre(0, c).1,
+            |y| (y - coarse.y_min_m) / coarse.cell_m,
+        );
+        let mut out = Vec::with_capacity(rows.len() * cols.len());
+        for &(r0, r1, fu) in &rows {
+            let (near, far) = (
+                &surface[r0 * coarse.cols..(r0 + 1) * coarse.cols],
+                &surface[r1 * coarse.cols..(r1 + 1) * coarse.cols],
+            );
+            out.extend(cols.iter().map(|&(c0, c1, fv)| {
+                let z = (1.0 - fu) * ((1.0 - fv) * near[c0] + fv * near[c1])
+                    + fu * ((1.0 - fv) * far[c0] + fv * far[c1]);
+                z.clamp(low, high)
+            }));
         }
         out
     }
@@ -340,17 +362,22 @@ fn fit_plane(points: &[(f32, f32, f32)]) -> Option<[f32; 3]> {
         .then(|| [solution[0] as f32, solution[1] as f32, solution[2] as f32])
 }
 
-/// The coarse surface at (`x_m`, `y_m`), between the four nearest cell centres (the edge
-/// cells' values beyond the outermost centres).
-fn bilinear(surface: &[f32], coarse: &Coarse, x_m: f32, y_m: f32) -> f32 {
-    let u = ((x_m - coarse.x_min_m) / coarse.cell_m - 0.5).clamp(0.0, (coarse.rows - 1) as f32);
-    let v = ((y_m - coarse.y_min_m) / coarse.cell_m - 0.5).clamp(0.0, (coarse.cols - 1) as f32);
-    let (r0, c0) = (u.floor() as usize, v.floor() as usize);
-    let (r1, c1) = ((r0 + 1).min(coarse.rows - 1), (c0 + 1).min(coarse.cols - 1));
-    let (fu, fv) = (u - r0 as f32, v - c0 as f32);
-    let at = |r: usize, c: usize| surface[r * coarse.cols + c];
-    (1.0 - fu) * ((1.0 - fv) * at(r0, c0) + fv * at(r0, c1))
-        + fu * ((1.0 - fv) * at(r1, c0) + fv * at(r1, c1))
+/// For each of `n` BEV cells along one axis (centre `centre(i)` [m], `to_coarse` turning a
+/// coordinate into coarse cells): the two coarse cells whose centres bracket it and the
+/// weight of the second; beyond the outermost centres the edge cell's value holds.
+fn axis_weights(
+    n: usize,
+    coarse_n: usize,
+    centre: impl Fn(usize) -> f32,
+    to_coarse: impl Fn(f32) -> f32,
+) -> Vec<(usize, usize, f32)> {
+    (0..n)
+        .map(|i| {
+            let u = (to_coarse(centre(i)) - 0.5).clamp(0.0, (coarse_n - 1) as f32);
+            let low = u as usize;
+            (low, (low + 1).min(coarse_n - 1), u - low as f32)
+        })
+        .collect()
 }
 
 #[cfg(test)]
