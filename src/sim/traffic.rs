@@ -52,6 +52,9 @@ pub enum VehicleSizes {
     /// tight LiDAR boxes (cars 3.9 × 1.6 × 1.5 m) and nuScenes' larger ones (4.6 × 2.0 × 1.7 m),
     /// clamped to the class's plausible extremes ([`VehicleClass::size_statistics_m`]).
     Datasets,
+    /// As `Datasets`, but cars normal around KITTI's own label means (3.88 × 1.63 × 1.53 m,
+    /// standard deviations 0.43 × 0.10 × 0.14 m): tight LiDAR boxes, as KITTI labels them.
+    Kitti,
 }
 
 /// What does not change about a vehicle.
@@ -891,6 +894,13 @@ impl Vehicle {
     }
 }
 
+/// (mean, standard deviation, min, max) of a KITTI car's labelled length, width and height [m].
+const KITTI_CAR_SIZE_STATISTICS_M: [(f64, f64, f64, f64); 3] = [
+    (3.88, 0.43, 2.9, 5.2),
+    (1.63, 0.10, 1.40, 1.95),
+    (1.53, 0.14, 1.25, 1.90),
+];
+
 /// A vehicle of random class (heavy vehicles only where `any_class`), size, paint and driver.
 fn random_spec(rng: &mut StdRng, any_class: bool, sizes: VehicleSizes) -> VehicleSpec {
     let u: f64 = rng.random();
@@ -916,11 +926,14 @@ fn random_spec(rng: &mut StdRng, any_class: bool, sizes: VehicleSizes) -> Vehicl
                 rng.random_range(r[2].0..=r[2].1),
             )
         }
-        VehicleSizes::Datasets => {
+        VehicleSizes::Datasets | VehicleSizes::Kitti => {
             let mut draw = |(mean, sd, low, high): (f64, f64, f64, f64)| {
                 (mean + sd * gaussian(&mut *rng)).clamp(low, high)
             };
-            let [l, w, h] = class.size_statistics_m();
+            let [l, w, h] = match (sizes, class) {
+                (VehicleSizes::Kitti, VehicleClass::Car) => KITTI_CAR_SIZE_STATISTICS_M,
+                _ => class.size_statistics_m(),
+            };
             Vector3::new(draw(l), draw(w), draw(h))
         }
     };
@@ -1036,6 +1049,18 @@ mod tests {
             .all(|s| (l.2..=l.3).contains(&s.x) && (w.2..=w.3).contains(&s.y)));
         let kitti_sized = cars.iter().filter(|s| s.x < 3.6 && s.y < 1.65).count();
         assert!(kitti_sized > 0, "no car as short and narrow as KITTI's");
+        let kitti = TrafficConfig {
+            sizes: VehicleSizes::Kitti,
+            ..TrafficConfig::default()
+        };
+        let t = Traffic::populate(&world, &kitti, 3, 10.0);
+        let lengths: Vec<f64> = (1..t.vehicles.len())
+            .map(|i| t.spec(i))
+            .filter(|s| s.class == VehicleClass::Car)
+            .map(|s| s.size_m.x)
+            .collect();
+        let mean = lengths.iter().sum::<f64>() / lengths.len() as f64;
+        assert!((3.7..4.05).contains(&mean), "mean KITTI car length {mean:.2} m");
     }
 
     #[test]
