@@ -773,6 +773,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 world: WorldConfig {
                     roadside,
                     see_through,
+                    guard_rails: false,
                 },
                 ..SimConfig::default()
             };

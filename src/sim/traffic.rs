@@ -1060,7 +1060,10 @@ mod tests {
             .map(|s| s.size_m.x)
             .collect();
         let mean = lengths.iter().sum::<f64>() / lengths.len() as f64;
-        assert!((3.7..4.05).contains(&mean), "mean KITTI car length {mean:.2} m");
+        assert!(
+            (3.7..4.05).contains(&mean),
+            "mean KITTI car length {mean:.2} m"
+        );
     }
 
     #[test]

@@ -49,6 +49,10 @@ pub struct WorldConfig {
     /// from somewhere inside or pass through, instead of from a solid surface: vegetation
     /// comes out as a scatter of points and cars lose most of their window returns.
     pub see_through: bool,
+    /// W-beam guard rails along the kerb of a third of the road sides, as on KITTI's rural
+    /// roads: a continuous beam 0.45–0.78 m up on posts every 2 m, open below, that a LiDAR
+    /// sees at a car body's height.
+    pub guard_rails: bool,
 }
 
 /// Mean free path of a ray in foliage [m]: a crown or hedge returns mostly from its outer
@@ -112,6 +116,9 @@ impl World {
         world.place_clutter(&mut rng);
         if config.roadside {
             world.place_roadside(&mut sub_rng(seed, Stream::World, 1));
+        }
+        if config.guard_rails {
+            world.place_guard_rails(&mut sub_rng(seed, Stream::World, 2));
         }
         world.see_through = config.see_through;
         world
@@ -366,6 +373,53 @@ impl World {
         }
     }
 
+    /// Guard rails in runs of 30–150 m along a third of the road sides, just off the kerb
+    /// ([`WorldConfig::guard_rails`]): 2 m beam pieces following the road's curve, a post at
+    /// each piece's start.
+    fn place_guard_rails(&mut self, rng: &mut StdRng) {
+        const PIECE_M: f64 = 2.0;
+        let mut object = self.statics.iter().map(|p| p.object + 1).max().unwrap_or(0);
+        for r in 0..self.roads.roads.len() {
+            let road = self.roads.roads[r].clone();
+            let lateral_m = road.half_width_m() + 0.35;
+            for side in [-1.0f64, 1.0] {
+                if !rng.random_bool(1.0 / 3.0) {
+                    continue;
+                }
+                let at = |s: f64| {
+                    road.centre.point_at(s) + road.centre.left_normal_at(s) * (side * lateral_m)
+                };
+                let heading = |s: f64| road.centre.heading_at(s);
+                let (s_lo, s_hi) = (road.start_m + 4.0, road.end_m - 4.0);
+                let mut s = s_lo + rng.random_range(0.0..20.0);
+                while s + PIECE_M < s_hi {
+                    let run_end = (s + rng.random_range(30.0..150.0)).min(s_hi);
+                    while s + PIECE_M <= run_end {
+                        let mid = s + PIECE_M / 2.0;
+                        if self.on_sidewalk(at(s)) && self.on_sidewalk(at(mid)) {
+                            let post = Vector3::new(0.15, 0.15, 0.78);
+                            let beam = Vector3::new(PIECE_M, 0.3, 0.33);
+                            for shape in [
+                                self.standing(at(s), post, heading(s), 0.0),
+                                // `standing` lifts from 0.3 m below the ground: 0.45 m up.
+                                self.standing(at(mid), beam, heading(mid), 0.75),
+                            ] {
+                                self.statics.push(StaticPart {
+                                    kind: StaticKind::Barrier,
+                                    shape,
+                                    object,
+                                });
+                            }
+                        }
+                        s += PIECE_M;
+                    }
+                    object += 1;
+                    s += rng.random_range(5.0..40.0);
+                }
+            }
+        }
+    }
+
     /// Whether a thin object at `xy` stands off the drivable area (not in another road).
     fn on_sidewalk(&self, xy: Vector2<f64>) -> bool {
         let pad = 0.3;
@@ -385,11 +439,47 @@ mod tests {
     use super::*;
 
     #[test]
+    fn guard_rails_add_beams_on_posts_beside_the_road() {
+        let plain = World::generate(7);
+        let config = WorldConfig {
+            guard_rails: true,
+            ..WorldConfig::default()
+        };
+        let world = World::generate_with(7, config);
+        assert_eq!(world.statics[..plain.statics.len()], plain.statics[..]);
+        let added = &world.statics[plain.statics.len()..];
+        assert!(added.len() > 100, "{} parts", added.len());
+        let (mut beams, mut posts) = (0, 0);
+        for part in added {
+            assert_eq!(part.kind, StaticKind::Barrier);
+            let c = part.shape.centre;
+            assert!(
+                !world.surface.at(c.x, c.y).is_drivable(),
+                "{part:?} on the road"
+            );
+            let ground = world.ground_z_m(c.x, c.y);
+            let (bottom, top) = (
+                c.z - part.shape.half_m.z - ground,
+                c.z + part.shape.half_m.z - ground,
+            );
+            assert!((top - 0.78).abs() < 1e-6, "top {top} m");
+            if bottom > 0.0 {
+                assert!((bottom - 0.45).abs() < 1e-6, "beam from {bottom} m");
+                beams += 1;
+            } else {
+                posts += 1;
+            }
+        }
+        assert_eq!(beams, posts, "a post under each beam piece");
+    }
+
+    #[test]
     fn roadside_clutter_adds_to_the_splits_world_and_stays_off_the_road() {
         let plain = World::generate(7);
         let config = WorldConfig {
             roadside: true,
             see_through: true,
+            guard_rails: false,
         };
         let world = World::generate_with(7, config);
         assert_eq!(world.roads, plain.roads);

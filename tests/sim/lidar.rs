@@ -25,6 +25,7 @@ fn returns_lie_on_the_ground_vehicles_and_clutter_they_hit() {
             world: WorldConfig {
                 roadside: true,
                 see_through: true,
+                guard_rails: false,
             },
             ..config.clone()
         },
