@@ -109,6 +109,10 @@ enum Command {
         /// Let rays into foliage, fences and car windows (`WorldConfig::see_through`).
         #[arg(long)]
         see_through: bool,
+        /// Add W-beam guard rails on posts along a third of the road sides
+        /// (`WorldConfig::guard_rails`).
+        #[arg(long)]
+        guard_rails: bool,
         /// Also write the scene's roads as a Lanelet2 map (`.osm`) here.
         #[arg(long)]
         lanelet2: Option<PathBuf>,
@@ -760,6 +764,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             lidar_height_m,
             roadside,
             see_through,
+            guard_rails,
             lanelet2,
         } => {
             let shutdown = ShutdownSignal::install()?;
@@ -773,7 +778,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 world: WorldConfig {
                     roadside,
                     see_through,
-                    guard_rails: false,
+                    guard_rails,
                 },
                 ..SimConfig::default()
             };
