@@ -779,6 +779,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     roadside,
                     see_through,
                     guard_rails,
+                    bicycles: false,
                 },
                 ..SimConfig::default()
             };

@@ -381,5 +381,6 @@ fn static_look(kind: StaticKind, object: u32) -> (f64, [u8; 3]) {
             [[170, 160, 150], [130, 120, 115], [185, 180, 170]][object as usize % 3],
         ),
         StaticKind::Fence => (0.35, [110, 115, 110]),
+        StaticKind::Bicycle => (0.3, [40, 40, 45]),
     }
 }

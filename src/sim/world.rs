@@ -25,6 +25,8 @@ pub enum StaticKind {
     Wall,
     /// Wire and lattice fences.
     Fence,
+    /// Parked bicycles' wheels, frames, saddles and handlebars.
+    Bicycle,
 }
 
 /// One box of static clutter.
@@ -53,6 +55,9 @@ pub struct WorldConfig {
     /// roads: a continuous beam 0.45–0.78 m up on posts every 2 m, open below, that a LiDAR
     /// sees at a car body's height.
     pub guard_rails: bool,
+    /// Racks of 3–12 parked bicycles at the back of the sidewalks of two road sides in five,
+    /// as outside KITTI's shops and courtyards: car-long rows of thin parts up to 1.04 m.
+    pub bicycles: bool,
 }
 
 /// Mean free path of a ray in foliage [m]: a crown or hedge returns mostly from its outer
@@ -119,6 +124,9 @@ impl World {
         }
         if config.guard_rails {
             world.place_guard_rails(&mut sub_rng(seed, Stream::World, 2));
+        }
+        if config.bicycles {
+            world.place_bicycles(&mut sub_rng(seed, Stream::World, 3));
         }
         world.see_through = config.see_through;
         world
@@ -420,6 +428,59 @@ impl World {
         }
     }
 
+    /// Bicycle racks ([`WorldConfig::bicycles`]): bicycles 0.7 m apart, square to the road,
+    /// their centres 1 m in from the sidewalk's back edge.
+    fn place_bicycles(&mut self, rng: &mut StdRng) {
+        // (offset along, across the bicycle [m]; size; lift as `standing` takes it).
+        const PARTS: [(f64, f64, [f64; 3], f64); 5] = [
+            (-0.52, 0.0, [0.68, 0.05, 0.68], 0.3),
+            (0.52, 0.0, [0.68, 0.05, 0.68], 0.3),
+            (0.0, 0.0, [0.9, 0.05, 0.4], 0.65),
+            (0.4, 0.0, [0.08, 0.6, 0.06], 1.28),
+            (-0.25, 0.0, [0.25, 0.14, 0.08], 1.15),
+        ];
+        let mut object = self.statics.iter().map(|p| p.object + 1).max().unwrap_or(0);
+        for r in 0..self.roads.roads.len() {
+            let road = self.roads.roads[r].clone();
+            let lateral_m = road.half_width_m() + SIDEWALK_M - 1.0;
+            for side in [-1.0f64, 1.0] {
+                if !rng.random_bool(0.4) {
+                    continue;
+                }
+                let (s_lo, s_hi) = (road.start_m + 4.0, road.end_m - 4.0);
+                let mut s = s_lo + rng.random_range(0.0..20.0);
+                while s < s_hi {
+                    for _ in 0..rng.random_range(3..=12) {
+                        let c = road.centre.point_at(s)
+                            + road.centre.left_normal_at(s) * (side * lateral_m);
+                        let yaw = road.centre.heading_at(s) + std::f64::consts::FRAC_PI_2;
+                        let (cos, sin) = (yaw.cos(), yaw.sin());
+                        if s < s_hi
+                            && self
+                                .footprint_clear(&footprint(c, 1.75, 0.6, yaw), Surface::Sidewalk)
+                        {
+                            for (along, across, size, lift) in PARTS {
+                                let at = c + Vector2::new(
+                                    along * cos - across * sin,
+                                    along * sin + across * cos,
+                                );
+                                let shape = self.standing(at, Vector3::from(size), yaw, lift);
+                                self.statics.push(StaticPart {
+                                    kind: StaticKind::Bicycle,
+                                    shape,
+                                    object,
+                                });
+                            }
+                            object += 1;
+                        }
+                        s += 0.7;
+                    }
+                    s += rng.random_range(15.0..60.0);
+                }
+            }
+        }
+    }
+
     /// Whether a thin object at `xy` stands off the drivable area (not in another road).
     fn on_sidewalk(&self, xy: Vector2<f64>) -> bool {
         let pad = 0.3;
@@ -437,6 +498,31 @@ impl World {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bicycle_racks_stand_on_the_sidewalks() {
+        let plain = World::generate(7);
+        let config = WorldConfig {
+            bicycles: true,
+            ..WorldConfig::default()
+        };
+        let world = World::generate_with(7, config);
+        assert_eq!(world.statics[..plain.statics.len()], plain.statics[..]);
+        let added = &world.statics[plain.statics.len()..];
+        assert!(added.len() >= 5 * 50, "{} parts", added.len());
+        assert_eq!(added.len() % 5, 0, "five parts a bicycle");
+        for part in added {
+            assert_eq!(part.kind, StaticKind::Bicycle);
+            let c = part.shape.centre;
+            assert!(
+                !world.surface.at(c.x, c.y).is_drivable(),
+                "{part:?} on the road"
+            );
+            let ground = world.ground_z_m(c.x, c.y);
+            let top = c.z + part.shape.half_m.z - ground;
+            assert!((0.6..=1.05).contains(&top), "a part's top {top} m up");
+        }
+    }
 
     #[test]
     fn guard_rails_add_beams_on_posts_beside_the_road() {
@@ -480,6 +566,7 @@ mod tests {
             roadside: true,
             see_through: true,
             guard_rails: false,
+            bicycles: false,
         };
         let world = World::generate_with(7, config);
         assert_eq!(world.roads, plain.roads);

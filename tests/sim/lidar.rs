@@ -26,6 +26,7 @@ fn returns_lie_on_the_ground_vehicles_and_clutter_they_hit() {
                 roadside: true,
                 see_through: true,
                 guard_rails: false,
+                bicycles: false,
             },
             ..config.clone()
         },
