@@ -113,6 +113,9 @@ enum Command {
         /// (`WorldConfig::guard_rails`).
         #[arg(long)]
         guard_rails: bool,
+        /// Add racks of parked bicycles on the sidewalks (`WorldConfig::bicycles`).
+        #[arg(long)]
+        bicycles: bool,
         /// Also write the scene's roads as a Lanelet2 map (`.osm`) here.
         #[arg(long)]
         lanelet2: Option<PathBuf>,
@@ -765,6 +768,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             roadside,
             see_through,
             guard_rails,
+            bicycles,
             lanelet2,
         } => {
             let shutdown = ShutdownSignal::install()?;
@@ -779,7 +783,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     roadside,
                     see_through,
                     guard_rails,
-                    bicycles: false,
+                    bicycles,
                 },
                 ..SimConfig::default()
             };
