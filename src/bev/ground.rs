@@ -90,6 +90,8 @@ struct Coarse {
     rows: usize,
     cols: usize,
     cell_m: f32,
+    /// 1 / `cell_m`, so that placing a return takes no division.
+    inv_cell_m: f32,
     x_min_m: f32,
     y_min_m: f32,
 }
@@ -101,6 +103,7 @@ impl Coarse {
             rows: cells(grid.x_max_m - grid.x_min_m),
             cols: cells(grid.y_max_m - grid.y_min_m),
             cell_m: config.cell_m,
+            inv_cell_m: 1.0 / config.cell_m,
             x_min_m: grid.x_min_m,
             y_min_m: grid.y_min_m,
         }
@@ -110,7 +113,7 @@ impl Coarse {
     /// baseline x86-64) and no division: coordinates ≥ 0 truncate to their floor.
     #[inline]
     fn cell(&self, x_m: f32, y_m: f32) -> Option<usize> {
-        let inv = 1.0 / self.cell_m;
+        let inv = self.inv_cell_m;
         let (u, v) = ((x_m - self.x_min_m) * inv, (y_m - self.y_min_m) * inv);
         (u >= 0.0 && v >= 0.0 && u < self.rows as f32 && v < self.cols as f32)
             .then(|| u as usize * self.cols + v as usize)
@@ -394,9 +397,9 @@ mod tests {
         }
     }
 
-    /// A ground rising 3 % along x and 1 % along y, sampled every 0.25 m out to 18 m
-    /// except a blind disc of 3 m around the sensor.
-    fn tilted_ground(z_at: impl Fn(f32, f32) -> f32) -> Vec<[f32; 3]> {
+    /// Returns on the ground `z_at(x, y)`, every 0.25 m out to 18 m except a blind disc of
+    /// 3 m around the sensor.
+    fn ground_returns(z_at: impl Fn(f32, f32) -> f32) -> Vec<[f32; 3]> {
         let mut points = Vec::new();
         for i in -72..=72 {
             for j in -72..=72 {
@@ -428,7 +431,7 @@ mod tests {
     #[test]
     fn a_tilted_ground_is_recovered_beyond_its_last_return_and_under_a_vehicle() {
         let slope = |x: f32, y: f32| 0.03 * x + 0.01 * y;
-        let mut points = tilted_ground(slope);
+        let mut points = ground_returns(slope);
         // A 4 × 4 m block (a van, a hedge) at x 8…12 m, y −2…2 m: its returns, 0.6–1.8 m above
         // the ground, fill four whole coarse cells whose own ground returns are removed.
         points.retain(|p| !(8.0..12.0).contains(&p[0]) || !(-2.0..2.0).contains(&p[1]));
@@ -455,7 +458,7 @@ mod tests {
 
     #[test]
     fn stray_returns_below_the_road_do_not_pull_it_down() {
-        let mut points = tilted_ground(|_, _| 0.0);
+        let mut points = ground_returns(|_, _| 0.0);
         points.push([10.1, 10.1, -2.5]);
         points.push([10.2, 10.2, -2.4]);
         let ground = estimate(&points);

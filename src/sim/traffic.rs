@@ -1030,18 +1030,23 @@ mod tests {
     #[test]
     fn dataset_sizes_spread_past_the_uniform_ranges_and_stay_in_their_clamps() {
         let world = World::generate(3);
-        let config = TrafficConfig {
-            sizes: VehicleSizes::Datasets,
-            ..TrafficConfig::default()
+        let car_sizes = |sizes: VehicleSizes| -> Vec<Vector3<f64>> {
+            let config = TrafficConfig {
+                sizes,
+                ..TrafficConfig::default()
+            };
+            let t = Traffic::populate(&world, &config, 3, 10.0);
+            (1..t.vehicles.len())
+                .map(|i| t.spec(i))
+                .filter(|s| s.class == VehicleClass::Car)
+                .map(|s| s.size_m)
+                .collect()
         };
-        let t = Traffic::populate(&world, &config, 3, 10.0);
-        let cars: Vec<Vector3<f64>> = (1..t.vehicles.len())
-            .map(|i| t.spec(i))
-            .filter(|s| s.class == VehicleClass::Car)
-            .map(|s| s.size_m)
-            .collect();
+        let mean_length =
+            |cars: &[Vector3<f64>]| cars.iter().map(|s| s.x).sum::<f64>() / cars.len() as f64;
+        let cars = car_sizes(VehicleSizes::Datasets);
         assert!(cars.len() > 50, "{} cars", cars.len());
-        let mean = cars.iter().map(|s| s.x).sum::<f64>() / cars.len() as f64;
+        let mean = mean_length(&cars);
         assert!((4.05..4.45).contains(&mean), "mean car length {mean:.2} m");
         let [l, w, _] = VehicleClass::Car.size_statistics_m();
         assert!(cars
@@ -1049,17 +1054,7 @@ mod tests {
             .all(|s| (l.2..=l.3).contains(&s.x) && (w.2..=w.3).contains(&s.y)));
         let kitti_sized = cars.iter().filter(|s| s.x < 3.6 && s.y < 1.65).count();
         assert!(kitti_sized > 0, "no car as short and narrow as KITTI's");
-        let kitti = TrafficConfig {
-            sizes: VehicleSizes::Kitti,
-            ..TrafficConfig::default()
-        };
-        let t = Traffic::populate(&world, &kitti, 3, 10.0);
-        let lengths: Vec<f64> = (1..t.vehicles.len())
-            .map(|i| t.spec(i))
-            .filter(|s| s.class == VehicleClass::Car)
-            .map(|s| s.size_m.x)
-            .collect();
-        let mean = lengths.iter().sum::<f64>() / lengths.len() as f64;
+        let mean = mean_length(&car_sizes(VehicleSizes::Kitti));
         assert!(
             (3.7..4.05).contains(&mean),
             "mean KITTI car length {mean:.2} m"

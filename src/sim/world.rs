@@ -308,7 +308,7 @@ impl World {
     /// Hedges, low walls and fences along the back of the sidewalks, in runs with gaps, and
     /// bushes on the verges beyond ([`WorldConfig::roadside`]).
     fn place_roadside(&mut self, rng: &mut StdRng) {
-        let mut object = self.statics.iter().map(|p| p.object + 1).max().unwrap_or(0);
+        let mut object = self.next_object();
         for r in 0..self.roads.roads.len() {
             let road = self.roads.roads[r].clone();
             let half = road.half_width_m();
@@ -386,7 +386,7 @@ impl World {
     /// each piece's start.
     fn place_guard_rails(&mut self, rng: &mut StdRng) {
         const PIECE_M: f64 = 2.0;
-        let mut object = self.statics.iter().map(|p| p.object + 1).max().unwrap_or(0);
+        let mut object = self.next_object();
         for r in 0..self.roads.roads.len() {
             let road = self.roads.roads[r].clone();
             let lateral_m = road.half_width_m() + 0.35;
@@ -439,7 +439,7 @@ impl World {
             (0.4, 0.0, [0.08, 0.6, 0.06], 1.28),
             (-0.25, 0.0, [0.25, 0.14, 0.08], 1.15),
         ];
-        let mut object = self.statics.iter().map(|p| p.object + 1).max().unwrap_or(0);
+        let mut object = self.next_object();
         for r in 0..self.roads.roads.len() {
             let road = self.roads.roads[r].clone();
             let lateral_m = road.half_width_m() + SIDEWALK_M - 1.0;
@@ -481,6 +481,11 @@ impl World {
         }
     }
 
+    /// The first object index no static part uses yet (for the parts an option adds).
+    fn next_object(&self) -> u32 {
+        self.statics.iter().map(|p| p.object + 1).max().unwrap_or(0)
+    }
+
     /// Whether a thin object at `xy` stands off the drivable area (not in another road).
     fn on_sidewalk(&self, xy: Vector2<f64>) -> bool {
         let pad = 0.3;
@@ -499,55 +504,52 @@ impl World {
 mod tests {
     use super::*;
 
+    /// The parts `config` adds to seed 7's world, which must keep the splits' parts as they
+    /// are: each of `kind`, off the road, with its bottom and top above the ground [m].
+    fn added_parts(config: WorldConfig, kind: StaticKind) -> Vec<(f64, f64)> {
+        let plain = World::generate(7);
+        let world = World::generate_with(7, config);
+        assert_eq!(world.statics[..plain.statics.len()], plain.statics[..]);
+        world.statics[plain.statics.len()..]
+            .iter()
+            .map(|part| {
+                assert_eq!(part.kind, kind);
+                let c = part.shape.centre;
+                assert!(
+                    !world.surface.at(c.x, c.y).is_drivable(),
+                    "{part:?} on the road"
+                );
+                let ground = world.ground_z_m(c.x, c.y);
+                let half = part.shape.half_m.z;
+                (c.z - half - ground, c.z + half - ground)
+            })
+            .collect()
+    }
+
     #[test]
     fn bicycle_racks_stand_on_the_sidewalks() {
-        let plain = World::generate(7);
         let config = WorldConfig {
             bicycles: true,
             ..WorldConfig::default()
         };
-        let world = World::generate_with(7, config);
-        assert_eq!(world.statics[..plain.statics.len()], plain.statics[..]);
-        let added = &world.statics[plain.statics.len()..];
+        let added = added_parts(config, StaticKind::Bicycle);
         assert!(added.len() >= 5 * 50, "{} parts", added.len());
         assert_eq!(added.len() % 5, 0, "five parts a bicycle");
-        for part in added {
-            assert_eq!(part.kind, StaticKind::Bicycle);
-            let c = part.shape.centre;
-            assert!(
-                !world.surface.at(c.x, c.y).is_drivable(),
-                "{part:?} on the road"
-            );
-            let ground = world.ground_z_m(c.x, c.y);
-            let top = c.z + part.shape.half_m.z - ground;
+        for (_, top) in added {
             assert!((0.6..=1.05).contains(&top), "a part's top {top} m up");
         }
     }
 
     #[test]
     fn guard_rails_add_beams_on_posts_beside_the_road() {
-        let plain = World::generate(7);
         let config = WorldConfig {
             guard_rails: true,
             ..WorldConfig::default()
         };
-        let world = World::generate_with(7, config);
-        assert_eq!(world.statics[..plain.statics.len()], plain.statics[..]);
-        let added = &world.statics[plain.statics.len()..];
+        let added = added_parts(config, StaticKind::Barrier);
         assert!(added.len() > 100, "{} parts", added.len());
         let (mut beams, mut posts) = (0, 0);
-        for part in added {
-            assert_eq!(part.kind, StaticKind::Barrier);
-            let c = part.shape.centre;
-            assert!(
-                !world.surface.at(c.x, c.y).is_drivable(),
-                "{part:?} on the road"
-            );
-            let ground = world.ground_z_m(c.x, c.y);
-            let (bottom, top) = (
-                c.z - part.shape.half_m.z - ground,
-                c.z + part.shape.half_m.z - ground,
-            );
+        for (bottom, top) in added {
             assert!((top - 0.78).abs() < 1e-6, "top {top} m");
             if bottom > 0.0 {
                 assert!((bottom - 0.45).abs() < 1e-6, "beam from {bottom} m");
