@@ -140,6 +140,14 @@ impl VoxelizerConfig {
         if let Some((key, value, expected)) = self.ground.invalid() {
             return bad(key, value, expected);
         }
+        // Finer than the grid, the estimate's cells would outnumber the tensor's unbounded.
+        if self.ground.cell_m < g.resolution_m {
+            return bad(
+                "ground.cell_m",
+                self.ground.cell_m,
+                "at least grid.resolution_m",
+            );
+        }
         let elements = g
             .rows()
             .checked_mul(g.cols())
@@ -690,6 +698,9 @@ pub(crate) mod tests {
             Voxelizer::new(c).is_err(),
             "absurd grids are refused before allocating"
         );
+        let mut c = small_config();
+        c.ground.cell_m = 0.5; // finer than the 1 m grid
+        assert_eq!(Voxelizer::new(c).unwrap_err().key, "ground.cell_m");
         // A fuzzer finding (`ros_params`): rows × cols overflowed before the limit was checked.
         let mut c = small_config();
         c.grid.x_min_m = -3.77e18;
