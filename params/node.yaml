@@ -45,6 +45,21 @@
       # Also subscribe ~/input/map/road and ~/input/map/lane (nav_msgs/OccupancyGrid, one
       # layer each, values 0-100) for map servers that publish occupancy grids.
       occupancy_grids: false
+    # The detected boxes fitted to the newest sweep's returns: each box's edges that face the
+    # sensor are moved onto the returns inside it (docs/results.md, *Boxes fitted to the returns*).
+    box_fit:
+      enabled: true
+      # Returns counted: this high above the ground and no higher [m].
+      min_height_m: 0.3
+      max_height_m: 2.5
+      # Returns up to this far outside a box count as its own [m], 0..2.
+      margin_m: 0.5
+      # Fewer returns in a box leave it as it is.
+      min_returns: 20
+      # An edge goes to this outermost return (2 ignores one stray return), 1..min_returns.
+      edge_rank: 2
+      # The most an edge moves [m], 0..3.
+      max_shift_m: 0.8
     # Tracking of the predicted actors across frames (ids in ~/output/actors, UUIDs in
     # ~/output/objects, ~/output/tracked_objects).
     tracker:

@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::bev::BevTensor;
+use crate::box_fit::{fit_boxes, BoxFitConfig};
 use crate::dataset::{
     scene_samples, DataError, ExampleBuilder, ExampleCamera, FrameSelection, FrameSelector,
     SampleFrame,
@@ -90,6 +91,8 @@ pub struct SplitEval {
     /// map only, as with the camera missing.
     pub cameras: bool,
     pub metrics: EvalConfig,
+    /// How the detected boxes are fitted to the returns, as the node fits them.
+    pub box_fit: BoxFitConfig,
     /// How the actors are tracked across a scene's frames, and how the tracks of non-interact
     /// splits are scored.
     pub tracker: TrackerConfig,
@@ -105,6 +108,7 @@ impl Default for SplitEval {
             map: SceneMap::GridMap,
             cameras: true,
             metrics: EvalConfig::default(),
+            box_fit: BoxFitConfig::default(),
             tracker: TrackerConfig::default(),
             tracking: TrackingConfig::default(),
         }
@@ -264,7 +268,8 @@ pub fn evaluate_sample(
 ) -> Result<EvaluatedFrame, EvalError> {
     let builder = ExampleBuilder::new(model.config().perception.clone())?;
     let input = builder.frame(sample)?;
-    let mut scored = shared_detector_frame(&[model], &input, seed, frame)?;
+    let mut scored =
+        shared_detector_frame(&[model], &input, &BoxFitConfig::default(), seed, frame)?;
     let (_, eval, times) = scored.remove(0);
     Ok(EvaluatedFrame {
         bev: input.bev,
@@ -274,11 +279,12 @@ pub fn evaluate_sample(
 }
 
 /// The first model's detections on `input` (its BEV tensor, and its camera if it has one),
-/// and each model's prediction stage run on them: its forecasts, and them scored against its
-/// ground truth.
+/// and each model's prediction stage run on them: its forecasts with their boxes fitted to the
+/// returns, and them scored against its ground truth.
 fn shared_detector_frame(
     models: &[&TrainedModel],
     input: &SampleFrame,
+    box_fit: &BoxFitConfig,
     seed: u64,
     frame: usize,
 ) -> Result<Vec<(Vec<ActorForecast>, FrameEval, StageTimes)>, EvalError> {
@@ -298,10 +304,11 @@ fn shared_detector_frame(
         .iter()
         .map(|model| {
             let started = Instant::now();
-            let actors = model
+            let mut actors = model
                 .inference_net()
                 .predict(found.features.clone(), &found.detections)
                 .map_err(model_error)?;
+            fit_boxes(box_fit, &input.returns, &mut actors);
             let times = StageTimes {
                 prediction_s: started.elapsed().as_secs_f64(),
                 ..found.times
@@ -334,6 +341,10 @@ pub fn evaluate_shared_detector(
     progress: bool,
 ) -> Result<Vec<SplitResult>, EvalError> {
     let seeds = options.seeds()?;
+    options
+        .box_fit
+        .validate()
+        .map_err(|e| EvalError::Options(e.to_string()))?;
     let first = models
         .first()
         .ok_or_else(|| EvalError::Options("no model to evaluate".into()))?
@@ -402,7 +413,7 @@ pub fn evaluate_shared_detector(
         }
         let mut score = |(index, sample): (usize, TrainingSample)| -> Result<(), EvalError> {
             let input = builder.frame(&sample)?;
-            let scored = shared_detector_frame(models, &input, seed, index)?;
+            let scored = shared_detector_frame(models, &input, &options.box_fit, seed, index)?;
             for ((actors, eval, times), ((evaluator, time), (tracker, tracking))) in
                 scored.into_iter().zip(
                     evaluators

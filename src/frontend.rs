@@ -98,6 +98,9 @@ pub struct BevFrame<'a> {
     /// Stamp of the newest sweep [ns]; the tensor is in its `base_link`.
     pub stamp_ns: i64,
     pub tensor: &'a BevTensor,
+    /// The newest sweep's returns in the grid and its height range: `[x, y, height]`, x and y
+    /// in `base_link` [m], the height above the ground the tensor subtracted [m].
+    pub returns: &'a [[f32; 3]],
     pub stats: VoxelizeStats,
     /// Points of the newest sweep as decoded.
     pub newest_sweep_points: usize,
@@ -139,6 +142,8 @@ pub struct Frontend {
     sweeps: SweepBuffer,
     voxelizer: Voxelizer,
     tensor: BevTensor,
+    /// The newest sweep's binned returns ([`BevFrame::returns`]), reused across frames.
+    newest_returns: Vec<[f32; 3]>,
     limits: PointCloudLimits,
     newest_tf_stamp_ns: Option<i64>,
     counters: FrontendCounters,
@@ -156,6 +161,7 @@ impl Frontend {
             map: None,
             sweeps: SweepBuffer::new(config.sweeps.clone(), config.bev.max_sweeps),
             tensor: voxelizer.new_tensor(),
+            newest_returns: Vec::new(),
             voxelizer,
             limits: PointCloudLimits::default(),
             newest_tf_stamp_ns: None,
@@ -303,11 +309,17 @@ impl Frontend {
             ground_z_m: &m.ground_z_m,
         });
         let inputs = self.sweeps.compensated();
-        let stats = self.voxelizer.voxelize(&inputs, channels, &mut self.tensor);
+        let stats = self.voxelizer.voxelize_keeping_returns(
+            &inputs,
+            channels,
+            &mut self.tensor,
+            Some(&mut self.newest_returns),
+        );
         self.counters.frames_built += 1;
         Ok(BevFrame {
             stamp_ns,
             tensor: &self.tensor,
+            returns: &self.newest_returns,
             stats,
             newest_sweep_points,
             sweeps_used: inputs.len(),

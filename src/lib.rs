@@ -22,6 +22,7 @@ pub mod ablation;
 pub mod bag;
 pub mod bench;
 pub mod bev;
+pub mod box_fit;
 pub mod boxes;
 pub mod camera;
 pub mod config;

@@ -19,7 +19,7 @@ use interaction_transformer::kitti;
 use interaction_transformer::latency::{self, LatencyOptions};
 use interaction_transformer::map::{Lanelet2Options, Lanelet2Summary, MapRaster};
 use interaction_transformer::metrics::EvalRegion;
-use interaction_transformer::node::{run_node, tracker_params};
+use interaction_transformer::node::{run_node, DetectionParams};
 use interaction_transformer::nuscenes::{convert_scene, ConvertConfig};
 use interaction_transformer::pipeline::{Pipeline, PipelineConfig};
 use interaction_transformer::player::{play_bag, FaultPlan, PlayOptions};
@@ -284,8 +284,8 @@ enum Command {
         /// and rasterized by the node's reader, instead of its GridMap.
         #[arg(long, requires = "split", conflicts_with = "no_map")]
         lanelet2_maps: bool,
-        /// The node's parameter file: its `tracker` section sets the tracker (default: the
-        /// tracker's defaults, as in `params/node.yaml`).
+        /// The node's parameter file: its `box_fit` and `tracker` sections fit and track the
+        /// detections (default: their defaults, as in `params/node.yaml`).
         #[arg(long)]
         params: Option<PathBuf>,
         /// Where actors count: `nuscenes` (within 50 m of the ego) or `atg4d` (ahead of it,
@@ -379,8 +379,9 @@ enum Command {
         /// With `--record`: record the input messages too.
         #[arg(long, requires = "record")]
         record_inputs: bool,
-        /// The node's parameter file: its `tracker` section sets the tracker, so the replay
-        /// tracks as that node would (default: the tracker's defaults, as in `params/node.yaml`).
+        /// The node's parameter file: its `box_fit` and `tracker` sections fit and track the
+        /// detections, so the replay does as that node would (default: their defaults, as in
+        /// `params/node.yaml`).
         #[arg(long, conflicts_with = "publish")]
         params: Option<PathBuf>,
         #[command(flatten)]
@@ -1050,7 +1051,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             markdown,
         } => {
             let model = TrainedModel::load(&weights, &default_device())?;
-            let tracker = tracker_params(params.as_deref())?;
+            let DetectionParams { box_fit, tracker } = DetectionParams::load(params.as_deref())?;
             let write = |path: &PathBuf, text: String| {
                 std::fs::write(path, text)
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))
@@ -1078,6 +1079,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                 let config = PipelineConfig {
                     cameras,
                     map: map_file.source(without)?,
+                    box_fit,
                     tracker,
                     ..PipelineConfig::lidar_only(model.config().perception.clone())
                 };
@@ -1117,6 +1119,7 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
                     (_, true) => SceneMap::Lanelet2,
                     _ => SceneMap::GridMap,
                 },
+                box_fit,
                 tracker,
                 cameras: !no_cameras,
                 ..SplitEval::default()
@@ -1247,9 +1250,11 @@ fn run(command: Command) -> Result<(), Box<dyn std::error::Error>> {
             } else {
                 replay::cameras_of_bags(&bags)?
             };
+            let DetectionParams { box_fit, tracker } = DetectionParams::load(params.as_deref())?;
             let config = PipelineConfig {
                 cameras,
-                tracker: tracker_params(params.as_deref())?,
+                box_fit,
+                tracker,
                 map: map_file.source(MapSource::Messages)?,
                 ..PipelineConfig::lidar_only(model.config().perception.clone())
             };

@@ -290,6 +290,19 @@ impl Voxelizer {
         map: Option<MapChannels<'_>>,
         out: &mut BevTensor,
     ) -> VoxelizeStats {
+        self.voxelize_keeping_returns(sweeps, map, out, None)
+    }
+
+    /// [`Self::voxelize`], and the newest sweep's binned returns kept in `newest_returns`
+    /// (replaced): each `[x, y, height]`, x and y in `base_link` [m], the height above the
+    /// ground that was subtracted [m]. What later stages fit boxes to ([`crate::box_fit`]).
+    pub fn voxelize_keeping_returns(
+        &self,
+        sweeps: &[SweepInput<'_>],
+        map: Option<MapChannels<'_>>,
+        out: &mut BevTensor,
+        newest_returns: Option<&mut Vec<[f32; 3]>>,
+    ) -> VoxelizeStats {
         let cfg = &self.config;
         let (rows, cols, bins) = (cfg.grid.rows(), cfg.grid.cols(), cfg.z_bins());
         assert_eq!(
@@ -305,17 +318,35 @@ impl Voxelizer {
         .then(|| self.estimate_ground(&sweeps[..used], mapped));
         let ground = estimated.as_deref().or(mapped);
         let (lidar, map_part) = out.data.split_at_mut(cfg.max_sweeps * bins * plane);
-        let binned: usize = lidar
+        let keep_newest = newest_returns.is_some();
+        let splatted: Vec<(usize, Vec<[f32; 3]>)> = lidar
             .par_chunks_mut(bins * plane)
             .enumerate()
             .map(|(s, block)| {
                 block.fill(0.0);
-                sweeps
-                    .get(s)
-                    .filter(|_| s < used)
-                    .map_or(0, |sweep| self.splat_sweep(sweep, ground, block))
+                let Some(sweep) = sweeps.get(s).filter(|_| s < used) else {
+                    return (0, Vec::new());
+                };
+                let coordinates = self.splat_sweep(sweep, ground, block);
+                let kept = if s == 0 && keep_newest {
+                    coordinates
+                        .iter()
+                        .map(|&c| self.returned_point(c))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                (coordinates.len(), kept)
             })
-            .sum();
+            .collect();
+        let binned = splatted.iter().map(|(count, _)| count).sum();
+        if let Some(newest_returns) = newest_returns {
+            *newest_returns = splatted
+                .into_iter()
+                .next()
+                .map(|(_, kept)| kept)
+                .unwrap_or_default();
+        }
         if let Some(road) = cfg.road_channel() {
             debug_assert_eq!(road * plane, cfg.max_sweeps * bins * plane);
             let (road_out, lane_out) = map_part.split_at_mut(plane);
@@ -358,7 +389,18 @@ impl Voxelizer {
         ground
     }
 
-    /// Adds one sweep's points to its `[z_bins, H, W]` block; returns how many were binned.
+    /// `[x, y, height]` [m] of a point at continuous voxel coordinates.
+    fn returned_point(&self, [u, v, w]: [f32; 3]) -> [f32; 3] {
+        let g = &self.config.grid;
+        [
+            g.x_min_m + (u + 0.5) * g.resolution_m,
+            g.y_min_m + (v + 0.5) * g.resolution_m,
+            self.config.z_min_m + (w + 0.5) * self.config.z_bin_m,
+        ]
+    }
+
+    /// Adds one sweep's points to its `[z_bins, H, W]` block; returns the continuous voxel
+    /// coordinates of those binned, in row order.
     ///
     /// Points are first turned into continuous voxel coordinates and ordered by grid row
     /// (a counting sort), so the splatting walks the block row band by row band instead of
@@ -369,7 +411,7 @@ impl Voxelizer {
         sweep: &SweepInput<'_>,
         ground: Option<&[f32]>,
         block: &mut [f32],
-    ) -> usize {
+    ) -> Vec<[f32; 3]> {
         let rows = self.config.grid.rows();
         let coordinates = self.voxel_coordinates(sweep, ground);
         // Bucket b holds points whose lower row is b − 1 (−1 for points in the first half row).
@@ -393,7 +435,7 @@ impl Voxelizer {
         for &[u, v, w] in &ordered {
             self.splat(u, v, w, block);
         }
-        ordered.len()
+        ordered
     }
 
     /// Continuous voxel coordinates (row, column, Z bin; voxel centres at integers) of the
@@ -595,6 +637,41 @@ pub(crate) mod tests {
         );
         assert_eq!(out.channel(4), road.as_slice());
         assert_eq!(out.channel(5), lane.as_slice());
+    }
+
+    #[test]
+    fn the_newest_sweeps_returns_are_kept_with_their_height_above_the_ground() {
+        let vox = Voxelizer::new(small_config()).unwrap();
+        let mut out = vox.new_tensor();
+        let (road, lane) = (vec![0.0; 16], vec![0.0; 16]);
+        let mut ground = vec![f32::NAN; 16];
+        ground[2 * 4 + 2] = 1.0;
+        let map = MapChannels {
+            road: &road,
+            lane: &lane,
+            ground_z_m: &ground,
+        };
+        let newest = [[2.5, 0.5, 1.5], [0.7, -1.2, 0.25], [9.0, 0.0, 0.5]];
+        let older = [[1.5, 0.5, 0.5]];
+        let sweeps = [&newest[..], &older[..]].map(|xyz_m| SweepInput {
+            base_from_sensor: Isometry3::identity(),
+            xyz_m,
+        });
+        let mut returns = vec![[7.0; 3]];
+        vox.voxelize_keeping_returns(&sweeps, Some(map), &mut out, Some(&mut returns));
+        returns.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        let expected = [[0.7, -1.2, 0.25], [2.5, 0.5, 0.5]];
+        assert_eq!(
+            returns.len(),
+            2,
+            "outside the grid and older sweeps left out"
+        );
+        for (got, want) in returns.iter().zip(expected) {
+            assert!(
+                got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-5),
+                "{got:?} != {want:?}: x, y in base_link and the height above the ground"
+            );
+        }
     }
 
     #[test]

@@ -85,6 +85,8 @@ impl DataError {
 pub struct SampleFrame {
     /// The front end's tensor of the sample's newest sweep.
     pub bev: BevTensor,
+    /// The newest sweep's returns as the front end kept them ([`crate::frontend::BevFrame::returns`]).
+    pub returns: Vec<[f32; 3]>,
     /// Every labelled actor, in `base_link` of the sample's stamp ([`ground_truth_in_base`]).
     pub ground_truth: Vec<EvalActor>,
     /// Pose of that `base_link` in `map`.
@@ -312,7 +314,8 @@ impl ExampleBuilder {
         for sweep in earlier {
             frontend.on_point_cloud(sweep)?;
         }
-        let bev = frontend.on_point_cloud(last)?.tensor.clone();
+        let newest = frontend.on_point_cloud(last)?;
+        let (bev, returns) = (newest.tensor.clone(), newest.returns.to_vec());
         let (fixed, base) = (
             &self.perception.sweeps.fixed_frame,
             &self.perception.sweeps.base_frame,
@@ -328,6 +331,7 @@ impl ExampleBuilder {
             ground_truth_in_base(&sample.labels, &map_from_base.inverse(), sample.stamp_ns)?;
         Ok(SampleFrame {
             bev,
+            returns,
             ground_truth,
             map_from_base,
             camera,

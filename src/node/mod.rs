@@ -43,7 +43,7 @@ use crate::ros::dds::{context_from_env, DdsError};
 use crate::shutdown::ShutdownSignal;
 
 pub use diagnostics::NodeCounters;
-pub use params::{tracker_params, CameraTransport, MapParams, NodeConfig, NodeSettings};
+pub use params::{CameraTransport, DetectionParams, MapParams, NodeConfig, NodeSettings};
 
 use inbox::{Inbox, InboxLimits};
 use inputs::{Input, Subscriptions};
@@ -159,7 +159,8 @@ pub fn run_node_with(
             cameras: settings.node.cameras.clone(),
             camera_tolerance_s: settings.node.camera_tolerance_s,
             map: map_source(&settings.map),
-            tracker: settings.tracker.clone(),
+            box_fit: settings.detections.box_fit.clone(),
+            tracker: settings.detections.tracker.clone(),
         },
         predictor,
     )?;

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::box_fit::BoxFitConfig;
 use crate::config::{ConfigError, PerceptionConfig, RosParams};
 use crate::map::Lanelet2Options;
 use crate::ros::args::{NodeArgs, DEFAULT_NODE_NAME};
@@ -195,8 +196,9 @@ impl MapParams {
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeSettings {
     pub node: NodeConfig,
-    /// `tracker:` section: how actors keep their ids across frames.
-    pub tracker: TrackerConfig,
+    /// `box_fit:` and `tracker:` sections: the detections' boxes fitted to the returns, and
+    /// how actors keep their ids across frames.
+    pub detections: DetectionParams,
     /// `map:` section: a map file instead of map messages.
     pub map: MapParams,
     /// From `node.perception_params`; `None`: the weights' own (the default front end
@@ -215,7 +217,7 @@ impl NodeSettings {
         apply_overrides(&mut params, &args.param_overrides)?;
         let node: NodeConfig = params.section("node")?;
         node.validate()?;
-        let tracker = tracker_section(&params)?;
+        let detections = DetectionParams::from_params(&params)?;
         let map: MapParams = params.section("map")?;
         map.lanelet2()?;
         let perception = match &node.perception_params {
@@ -242,7 +244,7 @@ impl NodeSettings {
         };
         Ok(Self {
             node,
-            tracker,
+            detections,
             map,
             perception,
         })
@@ -254,21 +256,31 @@ impl NodeSettings {
     }
 }
 
-/// The `tracker` section of the node's parameter file `path` (what `itx replay` and `itx eval`
-/// take to track as the node does), or the defaults without a file.
-pub fn tracker_params(path: Option<&Path>) -> Result<TrackerConfig, ConfigError> {
-    match path {
-        Some(path) => tracker_section(&RosParams::from_file(path, DEFAULT_NODE_NAME)?),
-        None => Ok(TrackerConfig::default()),
-    }
+/// What the node does with the model's detections: the `box_fit` and `tracker` sections.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DetectionParams {
+    pub box_fit: BoxFitConfig,
+    pub tracker: TrackerConfig,
 }
 
-fn tracker_section(params: &RosParams) -> Result<TrackerConfig, ConfigError> {
-    let tracker: TrackerConfig = params.section("tracker")?;
-    tracker
-        .validate()
-        .map_err(|e| ConfigError::Invalid(e.to_string()))?;
-    Ok(tracker)
+impl DetectionParams {
+    /// The sections of the node's parameter file `path` (what `itx replay` and `itx eval` take
+    /// to fit and track as the node does), or the defaults without a file.
+    pub fn load(path: Option<&Path>) -> Result<Self, ConfigError> {
+        match path {
+            Some(path) => Self::from_params(&RosParams::from_file(path, DEFAULT_NODE_NAME)?),
+            None => Ok(Self::default()),
+        }
+    }
+
+    fn from_params(params: &RosParams) -> Result<Self, ConfigError> {
+        let invalid = |e: &dyn std::fmt::Display| ConfigError::Invalid(e.to_string());
+        let box_fit: BoxFitConfig = params.section("box_fit")?;
+        box_fit.validate().map_err(|e| invalid(&e))?;
+        let tracker: TrackerConfig = params.section("tracker")?;
+        tracker.validate().map_err(|e| invalid(&e))?;
+        Ok(Self { box_fit, tracker })
+    }
 }
 
 fn apply_overrides(params: &mut RosParams, overrides: &[String]) -> Result<(), ConfigError> {
@@ -316,6 +328,11 @@ mod tests {
             settings.node.diagnostics_period_s,
             NodeConfig::default().diagnostics_period_s
         );
+        assert_eq!(
+            settings.detections,
+            DetectionParams::default(),
+            "the shipped box_fit and tracker sections are the defaults"
+        );
     }
 
     #[test]
@@ -347,6 +364,13 @@ mod tests {
         assert!(err.contains("h264"), "{err}");
         let err = load(&["-p", "bev.z_bin_m:=-1"]).unwrap_err().to_string();
         assert!(err.contains("bev.z_bin_m"), "{err}");
+        let err = load(&["-p", "box_fit.max_shift_m:=5"])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("box_fit") && err.contains("max_shift_m 5"),
+            "{err}"
+        );
     }
 
     #[test]

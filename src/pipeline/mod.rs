@@ -1,6 +1,7 @@
 //! One sweep's way from sensor messages to output messages, with no ROS transport in it: the
 //! [`Frontend`] (TF, map, sweeps → BEV tensor), the cameras near the sweep in time, the model
-//! behind [`ActorPredictor`], the [`Tracker`] that gives its actors stable ids, and the
+//! behind [`ActorPredictor`], its boxes fitted to the sweep's returns ([`crate::box_fit`]),
+//! the [`Tracker`] that gives its actors stable ids, and the
 //! `~/output/*` messages built from their plain results ([`model_outputs`]). The ROS 2 node (DDS in and out) and the bag replay (bag in; bag,
 //! metrics and pictures out) are two drivers of this one object: both hand every sweep to
 //! [`Pipeline::on_sweep`], so what a recorded replay writes is what the node publishes.
@@ -14,6 +15,7 @@ mod predictor;
 use thiserror::Error;
 
 use crate::bev::voxelizer::InvalidConfig;
+use crate::box_fit::{fit_boxes, BoxFitConfig, InvalidBoxFit};
 use crate::config::PerceptionConfig;
 use crate::frontend::{BevFrame, Frontend, FrontendError, MapSource};
 use crate::map::OccupancyLayer;
@@ -59,6 +61,8 @@ pub struct PipelineConfig {
     pub camera_tolerance_s: f64,
     /// Where the frames' map comes from (default: map messages).
     pub map: MapSource,
+    /// How the detected boxes are fitted to the returns.
+    pub box_fit: BoxFitConfig,
     /// How predicted actors are joined into tracks across frames.
     pub tracker: TrackerConfig,
 }
@@ -80,6 +84,8 @@ pub enum PipelineConfigError {
     #[error(transparent)]
     FrontEnd(#[from] InvalidConfig),
     #[error(transparent)]
+    BoxFit(#[from] InvalidBoxFit),
+    #[error(transparent)]
     Tracker(#[from] InvalidTrackerConfig),
 }
 
@@ -91,6 +97,7 @@ impl PipelineConfig {
             cameras: Vec::new(),
             camera_tolerance_s: 0.05,
             map: MapSource::Messages,
+            box_fit: BoxFitConfig::default(),
             tracker: TrackerConfig::default(),
         }
     }
@@ -133,6 +140,7 @@ struct Answer {
     camera_tolerance_ns: i64,
     /// `sweeps.base_frame`: the outputs' frame.
     base_frame: String,
+    box_fit: BoxFitConfig,
     tracker: Tracker,
 }
 
@@ -143,9 +151,10 @@ impl Answer {
                 let cameras = self.cameras.near(frame.stamp_ns, self.camera_tolerance_ns);
                 Some(predictor.predict(&frame, &cameras).map(|answer| {
                     let ModelAnswer {
-                        forecasts,
+                        mut forecasts,
                         cameras_fused,
                     } = answer;
+                    fit_boxes(&self.box_fit, frame.returns, &mut forecasts);
                     let tracks =
                         self.tracker
                             .update(frame.stamp_ns, &frame.fixed_from_base, &forecasts);
@@ -173,11 +182,13 @@ impl Pipeline {
         config: PipelineConfig,
         predictor: Option<Box<dyn ActorPredictor>>,
     ) -> Result<Self, PipelineConfigError> {
+        config.box_fit.validate()?;
         let answer = Answer {
             cameras: CameraStore::new(&config.cameras),
             predictor,
             camera_tolerance_ns: (config.camera_tolerance_s * 1e9) as i64,
             base_frame: config.perception.sweeps.base_frame.clone(),
+            box_fit: config.box_fit,
             tracker: Tracker::new(config.tracker)?,
         };
         Ok(Self {

@@ -6,6 +6,7 @@
 use std::collections::BTreeSet;
 use std::process::Command;
 
+use interaction_transformer::box_fit::BoxFitConfig;
 use interaction_transformer::config::PerceptionConfig;
 use interaction_transformer::node::{MapParams, NodeConfig};
 use interaction_transformer::tracking::TrackerConfig;
@@ -111,6 +112,11 @@ fn the_parameter_reference_lists_every_key_and_no_other() {
     keys(
         "node",
         &serde_json::to_value(NodeConfig::default()).unwrap(),
+        &mut code,
+    );
+    keys(
+        "box_fit",
+        &serde_json::to_value(BoxFitConfig::default()).unwrap(),
         &mut code,
     );
     keys(

@@ -1,0 +1,394 @@
+//! Detected boxes fitted to the LiDAR returns they cover.
+//!
+//! The detector regresses each box from one 1.6 m output cell (stride 4 over 0.4 m voxels,
+//! paper §III-A), so its edges carry the training set's size prior: on real cars the boxes are
+//! half a metre long, all of it on the side facing the sensor (docs/results.md, *Box
+//! errors*). The faces the sensor sees are measured, though: their returns are the vehicle's
+//! extent on that side. Each box's sensor-facing edges are moved onto the returns inside it,
+//! as Autoware's shape estimation fits a cluster's L-shape; the far edges, which the sensor
+//! cannot see, stay where the network put them. A box with too few returns is left alone.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::boxes::BevBox;
+use crate::model::ActorForecast;
+
+/// How boxes are fitted to the returns: the node's `box_fit` parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BoxFitConfig {
+    /// Fit boxes at all.
+    pub enabled: bool,
+    /// Returns lower than this above the ground are left out: road, kerbs and low clutter [m].
+    pub min_height_m: f32,
+    /// Returns higher than this are left out: overhanging branches and signs [m].
+    pub max_height_m: f32,
+    /// Returns up to this far outside a box count as its own: a face the box falls short of
+    /// [m].
+    pub margin_m: f32,
+    /// Fewer returns than this in a box leave it as it is.
+    pub min_returns: usize,
+    /// The edge is put at this extreme of the returns (1: the outermost; 2 ignores one stray
+    /// return).
+    pub edge_rank: usize,
+    /// The most an edge moves [m].
+    pub max_shift_m: f32,
+}
+
+impl Default for BoxFitConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            min_height_m: 0.3,
+            max_height_m: 2.5,
+            margin_m: 0.5,
+            min_returns: 20,
+            edge_rank: 2,
+            max_shift_m: 0.8,
+        }
+    }
+}
+
+/// A box-fit setting out of range.
+#[derive(Debug, Error)]
+#[error("box_fit: {0}")]
+pub struct InvalidBoxFit(String);
+
+impl BoxFitConfig {
+    pub fn validate(&self) -> Result<(), InvalidBoxFit> {
+        let finite = [
+            self.min_height_m,
+            self.max_height_m,
+            self.margin_m,
+            self.max_shift_m,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
+        if !finite || self.min_height_m >= self.max_height_m {
+            return Err(InvalidBoxFit(format!(
+                "min_height_m {} must be below max_height_m {}, both finite",
+                self.min_height_m, self.max_height_m
+            )));
+        }
+        if !(0.0..=2.0).contains(&self.margin_m) || !(0.0..=3.0).contains(&self.max_shift_m) {
+            return Err(InvalidBoxFit(format!(
+                "margin_m {} must be in 0..=2 and max_shift_m {} in 0..=3",
+                self.margin_m, self.max_shift_m
+            )));
+        }
+        if self.edge_rank == 0 || self.edge_rank > self.min_returns.max(1) {
+            return Err(InvalidBoxFit(format!(
+                "edge_rank {} must be in 1..=min_returns ({})",
+                self.edge_rank, self.min_returns
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Side of the buckets the returns are sorted into [m]: a car's box spans a few of them.
+const BUCKET_M: f32 = 2.0;
+
+/// Fits every forecast's box to `returns` (`[x, y, height above ground]` [m] in `base_link`,
+/// the sensor near its origin: [`crate::frontend::BevFrame::returns`]); a forecast's waypoints
+/// move with its box's centre. Nothing changes when `config.enabled` is false.
+pub fn fit_boxes(config: &BoxFitConfig, returns: &[[f32; 3]], forecasts: &mut [ActorForecast]) {
+    if !config.enabled || forecasts.is_empty() {
+        return;
+    }
+    let fitter = BoxFitter::new(config, returns);
+    for forecast in forecasts {
+        let Some(fitted) = fitter.fit(&forecast.bbox) else {
+            continue;
+        };
+        let (dx, dy) = (
+            fitted.x_m - forecast.bbox.x_m,
+            fitted.y_m - forecast.bbox.y_m,
+        );
+        for waypoint in &mut forecast.waypoints {
+            waypoint.x_m += dx;
+            waypoint.y_m += dy;
+        }
+        forecast.bbox = fitted;
+    }
+}
+
+/// One frame's returns within the height band, bucketed on the ground plane so a box reads
+/// only those near it.
+struct BoxFitter<'a> {
+    config: &'a BoxFitConfig,
+    /// x, y [m] in `base_link`, ordered by bucket.
+    points: Vec<[f32; 2]>,
+    /// `starts[b]..starts[b + 1]`: bucket `b`'s points.
+    starts: Vec<usize>,
+    origin_m: [f32; 2],
+    rows: usize,
+    cols: usize,
+}
+
+impl<'a> BoxFitter<'a> {
+    fn new(config: &'a BoxFitConfig, returns: &[[f32; 3]]) -> Self {
+        let band: Vec<[f32; 2]> = returns
+            .iter()
+            .filter(|p| p[2] >= config.min_height_m && p[2] <= config.max_height_m)
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+            .map(|p| [p[0], p[1]])
+            .collect();
+        let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+        for p in &band {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let cells = |k: usize| {
+            if band.is_empty() {
+                1
+            } else {
+                ((hi[k] - lo[k]) / BUCKET_M) as usize + 1
+            }
+        };
+        let (rows, cols) = (cells(0), cells(1));
+        let mut fitter = Self {
+            config,
+            points: Vec::new(),
+            starts: vec![0; rows * cols + 1],
+            origin_m: lo,
+            rows,
+            cols,
+        };
+        let buckets: Vec<usize> = band.iter().map(|p| fitter.bucket(*p)).collect();
+        for &b in &buckets {
+            fitter.starts[b + 1] += 1;
+        }
+        for b in 0..rows * cols {
+            fitter.starts[b + 1] += fitter.starts[b];
+        }
+        let mut next = fitter.starts.clone();
+        fitter.points = vec![[0.0; 2]; band.len()];
+        for (p, b) in band.into_iter().zip(buckets) {
+            fitter.points[next[b]] = p;
+            next[b] += 1;
+        }
+        fitter
+    }
+
+    fn cell(&self, p: [f32; 2]) -> (usize, usize) {
+        let index = |k: usize, n: usize| {
+            (((p[k] - self.origin_m[k]) / BUCKET_M).max(0.0) as usize).min(n - 1)
+        };
+        (index(0, self.rows), index(1, self.cols))
+    }
+
+    fn bucket(&self, p: [f32; 2]) -> usize {
+        let (r, c) = self.cell(p);
+        r * self.cols + c
+    }
+
+    /// `bbox` with its sensor-facing edges on the returns it covers; `None` when it covers
+    /// too few or no edge faces the sensor.
+    fn fit(&self, bbox: &BevBox) -> Option<BevBox> {
+        let cfg = self.config;
+        let (sin, cos) = bbox.yaw_rad.sin_cos();
+        let half = [0.5 * bbox.length_m, 0.5 * bbox.width_m];
+        let reach = [half[0] + cfg.margin_m, half[1] + cfg.margin_m];
+        // Along (a) and across (b) the box, relative to its centre.
+        let local = |p: [f32; 2]| {
+            let (dx, dy) = (p[0] - bbox.x_m, p[1] - bbox.y_m);
+            [cos * dx + sin * dy, -sin * dx + cos * dy]
+        };
+        let radius = (reach[0] * reach[0] + reach[1] * reach[1]).sqrt();
+        let (r0, c0) = self.cell([bbox.x_m - radius, bbox.y_m - radius]);
+        let (r1, c1) = self.cell([bbox.x_m + radius, bbox.y_m + radius]);
+        let mut inside: Vec<[f32; 2]> = Vec::new();
+        for r in r0..=r1 {
+            let row = r * self.cols;
+            for &p in &self.points[self.starts[row + c0]..self.starts[row + c1 + 1]] {
+                let q = local(p);
+                if q[0].abs() <= reach[0] && q[1].abs() <= reach[1] {
+                    inside.push(q);
+                }
+            }
+        }
+        if inside.len() < cfg.min_returns {
+            return None;
+        }
+        let sensor = local([0.0, 0.0]);
+        let mut fitted = [(0.0f32, half[0]), (0.0f32, half[1])];
+        let mut moved = false;
+        for k in 0..2 {
+            // The face on the sensor's side is seen only from outside the box's slab.
+            if sensor[k].abs() <= half[k] {
+                continue;
+            }
+            let side = sensor[k].signum();
+            let mut toward: Vec<f32> = inside.iter().map(|q| side * q[k]).collect();
+            let rank = cfg.edge_rank.min(toward.len()) - 1;
+            let (_, &mut edge, _) = toward.select_nth_unstable_by(rank, |a, b| b.total_cmp(a));
+            let edge = edge.clamp(
+                (half[k] - cfg.max_shift_m).max(0.0),
+                half[k] + cfg.max_shift_m,
+            );
+            // The far edge stays at −half; the near one moves from +half to `edge`.
+            fitted[k] = (side * 0.5 * (edge - half[k]), 0.5 * (edge + half[k]));
+            moved = true;
+        }
+        if !moved {
+            return None;
+        }
+        let [(da, half_l), (db, half_w)] = fitted;
+        Some(BevBox {
+            x_m: bbox.x_m + cos * da - sin * db,
+            y_m: bbox.y_m + sin * da + cos * db,
+            length_m: 2.0 * half_l,
+            width_m: 2.0 * half_w,
+            yaw_rad: bbox.yaw_rad,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ForecastWaypoint;
+
+    /// A car at x ∈ [10, 14] m, y ∈ [−2.8, −1] m, seen from the origin: returns on its rear
+    /// face and its left side, 0.5–1.4 m above the ground, and road returns beside it.
+    fn car_returns() -> Vec<[f32; 3]> {
+        let mut returns = Vec::new();
+        for i in 0..20 {
+            let t = i as f32 / 19.0;
+            for h in [0.5, 0.9, 1.4] {
+                returns.push([10.0, -2.8 + 1.8 * t, h]); // rear face
+                returns.push([10.0 + 4.0 * t, -1.0, h]); // left side
+            }
+            returns.push([9.0 + 6.0 * t, -0.8, 0.02]); // road
+        }
+        returns
+    }
+
+    fn forecast(bbox: BevBox) -> ActorForecast {
+        ActorForecast {
+            bbox,
+            score: 0.9,
+            class: None,
+            class_probabilities: None,
+            waypoints: vec![ForecastWaypoint {
+                time_s: 1.0,
+                x_m: bbox.x_m + 5.0,
+                y_m: bbox.y_m,
+                yaw_rad: bbox.yaw_rad,
+            }],
+        }
+    }
+
+    fn assert_near(got: BevBox, want: BevBox) {
+        let close = [
+            (got.x_m, want.x_m),
+            (got.y_m, want.y_m),
+            (got.length_m, want.length_m),
+            (got.width_m, want.width_m),
+            (got.yaw_rad, want.yaw_rad),
+        ]
+        .iter()
+        .all(|(g, w)| (g - w).abs() < 1e-4);
+        assert!(close, "{got:?} != {want:?}");
+    }
+
+    #[test]
+    fn the_edges_facing_the_sensor_move_onto_the_returns() {
+        // 0.5 m too far toward the sensor at the rear and 0.3 m at the left side; the front
+        // (x = 14) and right (y = −2.8) edges, which the sensor cannot see, are right.
+        let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, 0.0);
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        assert_near(forecasts[0].bbox, BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
+        let waypoint = &forecasts[0].waypoints[0];
+        assert!(
+            (waypoint.x_m - 17.0).abs() < 1e-4 && (waypoint.y_m + 1.9).abs() < 1e-4,
+            "the trajectory moves with the box: {waypoint:?}"
+        );
+    }
+
+    #[test]
+    fn the_fit_is_the_same_in_any_heading() {
+        // The same car and box turned by 180°: the box's back is now its +x end.
+        let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, std::f32::consts::PI);
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        assert_near(
+            forecasts[0].bbox,
+            BevBox::new(12.0, -1.9, 4.0, 1.8, std::f32::consts::PI),
+        );
+    }
+
+    #[test]
+    fn a_box_falling_short_of_its_returns_grows_to_them() {
+        let detected = BevBox::new(12.2, -1.9, 3.6, 1.8, 0.0); // rear at 10.4
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        assert_near(forecasts[0].bbox, BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
+    }
+
+    #[test]
+    fn an_edge_moves_at_most_max_shift() {
+        let detected = BevBox::new(11.0, -1.9, 6.0, 1.8, 0.0); // rear 2 m beyond the car's
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        assert_near(forecasts[0].bbox, BevBox::new(11.4, -1.9, 5.2, 1.8, 0.0));
+    }
+
+    #[test]
+    fn a_box_with_few_returns_or_no_face_toward_the_sensor_is_left_alone() {
+        let config = BoxFitConfig::default();
+        let road_only: Vec<[f32; 3]> = car_returns().into_iter().filter(|p| p[2] < 0.1).collect();
+        let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, 0.0);
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(&config, &road_only, &mut forecasts);
+        assert_eq!(
+            forecasts[0].bbox, detected,
+            "road returns are below min_height_m"
+        );
+        // The sensor inside the box's footprint sees none of its faces from outside.
+        let around_the_sensor = BevBox::new(0.0, 0.0, 4.0, 2.0, 0.0);
+        let returns: Vec<[f32; 3]> = (0..40).map(|i| [-2.0 + 0.1 * i as f32, 1.0, 1.0]).collect();
+        let mut forecasts = [forecast(around_the_sensor)];
+        fit_boxes(&config, &returns, &mut forecasts);
+        assert_eq!(forecasts[0].bbox, around_the_sensor);
+        let disabled = BoxFitConfig {
+            enabled: false,
+            ..config
+        };
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(&disabled, &car_returns(), &mut forecasts);
+        assert_eq!(forecasts[0].bbox, detected);
+    }
+
+    #[test]
+    fn invalid_settings_are_refused() {
+        let ok = BoxFitConfig::default();
+        assert!(ok.validate().is_ok());
+        for bad in [
+            BoxFitConfig {
+                min_height_m: 3.0,
+                ..ok.clone()
+            },
+            BoxFitConfig {
+                margin_m: f32::NAN,
+                ..ok.clone()
+            },
+            BoxFitConfig {
+                max_shift_m: -1.0,
+                ..ok.clone()
+            },
+            BoxFitConfig {
+                edge_rank: 0,
+                ..ok.clone()
+            },
+        ] {
+            let error = bad.validate().unwrap_err().to_string();
+            assert!(error.starts_with("box_fit: "), "{error}");
+        }
+    }
+}
