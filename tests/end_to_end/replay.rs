@@ -37,9 +37,10 @@ use support::repo_root;
 const RECALL_FLOOR: f32 = 0.7;
 
 /// The most AP@0.5 stripping the camera from `bags/sim_test_20001` may cost the committed
-/// weights: the 0.7 points that dropping it cost against a LiDAR + map model of the same
-/// training on the test split (`docs/results.md`, *The camera stream*).
-const CAMERA_STRIPPED_MAX_AP_LOSS: f32 = 0.007;
+/// weights: with the boxes fitted to the returns (`box_fit`), the 1.3 points it costs on this
+/// bag (74.5 → 73.2 %; none on the test split, `docs/results.md`, *Boxes fitted to the
+/// returns*) and 0.2 more.
+const CAMERA_STRIPPED_MAX_AP_LOSS: f32 = 0.015;
 
 fn bag(name: &str) -> PathBuf {
     repo_root().join("bags").join(name)
@@ -109,8 +110,9 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 /// `committed_results` checks), and with the classification head's classes and probabilities.
 /// The CPU backend's row-band convolutions (`vendor/PATCHES.md`) add the same products in
 /// another order: the bytes changed again, the evaluation `itx replay --eval` prints did not.
-/// Since the thirteenth stage the weights fuse the bag's front camera.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0xc0b1_e8ca_7788_814f;
+/// Since the thirteenth stage the weights fuse the bag's front camera; since `box_fit` the boxes
+/// are fitted to the returns.
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0xe570_3c89_54ff_bca9;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
