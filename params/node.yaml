@@ -60,6 +60,9 @@
       edge_rank: 2
       # The most an edge moves [m], 0..3.
       max_shift_m: 0.8
+      # The heading is turned by up to this much [deg], 0..20, to where the returns lie
+      # closest to two edges (an L); 0 keeps the network's.
+      max_turn_deg: 5.0
     # Tracking of the predicted actors across frames (ids in ~/output/actors, UUIDs in
     # ~/output/objects, ~/output/tracked_objects).
     tracker:

@@ -6,7 +6,9 @@
 //! errors*). The faces the sensor sees are measured, though: their returns are the vehicle's
 //! extent on that side. Each box's sensor-facing edges are moved onto the returns inside it,
 //! as Autoware's shape estimation fits a cluster's L-shape; the far edges, which the sensor
-//! cannot see, stay where the network put them. A box with too few returns is left alone.
+//! cannot see, stay where the network put them. Before that the heading is turned, by a few
+//! degrees at most, to where the returns lie closest to two edges. A box with too few returns
+//! is left alone.
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -34,6 +36,9 @@ pub struct BoxFitConfig {
     pub edge_rank: usize,
     /// The most an edge moves [m].
     pub max_shift_m: f32,
+    /// The heading is searched this far either side of the network's [deg], in 0.5° steps,
+    /// for the one that puts the returns closest to two edges (an L); 0 keeps it.
+    pub max_turn_deg: f32,
 }
 
 impl Default for BoxFitConfig {
@@ -46,6 +51,7 @@ impl Default for BoxFitConfig {
             min_returns: 20,
             edge_rank: 2,
             max_shift_m: 0.8,
+            max_turn_deg: 5.0,
         }
     }
 }
@@ -62,6 +68,7 @@ impl BoxFitConfig {
             self.max_height_m,
             self.margin_m,
             self.max_shift_m,
+            self.max_turn_deg,
         ]
         .iter()
         .all(|v| v.is_finite());
@@ -71,10 +78,14 @@ impl BoxFitConfig {
                 self.min_height_m, self.max_height_m
             )));
         }
-        if !(0.0..=2.0).contains(&self.margin_m) || !(0.0..=3.0).contains(&self.max_shift_m) {
+        if !(0.0..=2.0).contains(&self.margin_m)
+            || !(0.0..=3.0).contains(&self.max_shift_m)
+            || !(0.0..=20.0).contains(&self.max_turn_deg)
+        {
             return Err(InvalidBoxFit(format!(
-                "margin_m {} must be in 0..=2 and max_shift_m {} in 0..=3",
-                self.margin_m, self.max_shift_m
+                "margin_m {} must be in 0..=2, max_shift_m {} in 0..=3 and max_turn_deg {} in \
+                 0..=20",
+                self.margin_m, self.max_shift_m, self.max_turn_deg
             )));
         }
         if self.edge_rank == 0 || self.edge_rank > self.min_returns.max(1) {
@@ -112,6 +123,60 @@ pub fn fit_boxes(config: &BoxFitConfig, returns: &[[f32; 3]], forecasts: &mut [A
         }
         forecast.bbox = fitted;
     }
+}
+
+/// Step of the heading search [deg].
+const TURN_STEP_DEG: f32 = 0.5;
+/// Distances to an edge below this count as this [m] in the closeness score: range noise.
+const CLOSENESS_FLOOR_M: f32 = 0.05;
+
+/// `q` [m] in a frame turned by `turn_rad`.
+fn rotated(q: [f32; 2], turn_rad: f32) -> [f32; 2] {
+    let (sin, cos) = turn_rad.sin_cos();
+    [cos * q[0] + sin * q[1], -sin * q[0] + cos * q[1]]
+}
+
+/// How close `points` (box-local [m]) lie to two edges of their bounding rectangle in a frame
+/// turned by `turn_rad`: the closeness criterion of Zhang et al.'s L-shape fitting (IV 2017).
+/// Per axis the side nearer the points in the squared sum is the seen edge; each point scores
+/// the inverse of its distance to the nearer of the two seen edges.
+fn closeness(points: &[[f32; 2]], turn_rad: f32) -> f32 {
+    let turned: Vec<[f32; 2]> = points.iter().map(|&q| rotated(q, turn_rad)).collect();
+    let seen_edge = |k: usize| {
+        let (lo, hi) = turned.iter().fold((f32::MAX, f32::MIN), |(lo, hi), q| {
+            (lo.min(q[k]), hi.max(q[k]))
+        });
+        let squared = |edge: f32| turned.iter().map(|q| (q[k] - edge).powi(2)).sum::<f32>();
+        if squared(hi) < squared(lo) {
+            hi
+        } else {
+            lo
+        }
+    };
+    let edges = [seen_edge(0), seen_edge(1)];
+    turned
+        .iter()
+        .map(|q| {
+            let d = (q[0] - edges[0]).abs().min((q[1] - edges[1]).abs());
+            1.0 / d.max(CLOSENESS_FLOOR_M)
+        })
+        .sum()
+}
+
+/// The turn within ± `max_turn_deg` [rad] that puts `points` closest to an L. Of turns that
+/// score alike (every return within [`CLOSENESS_FLOOR_M`] of an edge) the smallest wins, so the
+/// network's heading stands unless the returns tell otherwise.
+fn best_turn(points: &[[f32; 2]], max_turn_deg: f32) -> f32 {
+    let steps = (max_turn_deg / TURN_STEP_DEG) as i32;
+    let mut best = (closeness(points, 0.0), 0.0);
+    for step in (1..=steps).flat_map(|s| [-s, s]) {
+        let turn = (step as f32 * TURN_STEP_DEG).to_radians();
+        let score = closeness(points, turn);
+        if score > best.0 {
+            best = (score, turn);
+        }
+    }
+    best.1
 }
 
 /// One frame's returns within the height band, bucketed on the ground plane so a box reads
@@ -214,7 +279,13 @@ impl<'a> BoxFitter<'a> {
         if inside.len() < cfg.min_returns {
             return None;
         }
-        let sensor = local([0.0, 0.0]);
+        let mut sensor = local([0.0, 0.0]);
+        let turn = best_turn(&inside, cfg.max_turn_deg);
+        if turn != 0.0 {
+            for q in inside.iter_mut().chain(std::iter::once(&mut sensor)) {
+                *q = rotated(*q, turn);
+            }
+        }
         let mut fitted = [(0.0f32, half[0]), (0.0f32, half[1])];
         let mut moved = false;
         for k in 0..2 {
@@ -238,12 +309,13 @@ impl<'a> BoxFitter<'a> {
             return None;
         }
         let [(da, half_l), (db, half_w)] = fitted;
+        let (sin, cos) = (bbox.yaw_rad + turn).sin_cos();
         Some(BevBox {
             x_m: bbox.x_m + cos * da - sin * db,
             y_m: bbox.y_m + sin * da + cos * db,
             length_m: 2.0 * half_l,
             width_m: 2.0 * half_w,
-            yaw_rad: bbox.yaw_rad,
+            yaw_rad: bbox.yaw_rad + turn,
         })
     }
 }
@@ -324,6 +396,32 @@ mod tests {
     }
 
     #[test]
+    fn a_heading_a_few_degrees_off_turns_to_the_returns_l_shape() {
+        let off = 3.0f32.to_radians();
+        let detected = BevBox::new(12.0, -1.9, 4.0, 1.8, off);
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        let fitted = forecasts[0].bbox;
+        // Within one step of the search; the returns at the ends of the 4 m side are then
+        // within 3.5 cm of the edge, inside the closeness floor.
+        let step = TURN_STEP_DEG.to_radians();
+        assert!(fitted.yaw_rad.abs() <= step + 1e-4, "{fitted:?}");
+        let rear = fitted.x_m - 0.5 * fitted.length_m;
+        let left = fitted.y_m + 0.5 * fitted.width_m;
+        assert!(
+            (rear - 10.0).abs() < 0.05 && (left + 1.0).abs() < 0.05,
+            "the seen edges on the returns: {fitted:?}"
+        );
+        let kept = BoxFitConfig {
+            max_turn_deg: 0.0,
+            ..BoxFitConfig::default()
+        };
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(&kept, &car_returns(), &mut forecasts);
+        assert_eq!(forecasts[0].bbox.yaw_rad, off);
+    }
+
+    #[test]
     fn a_box_falling_short_of_its_returns_grows_to_them() {
         let detected = BevBox::new(12.2, -1.9, 3.6, 1.8, 0.0); // rear at 10.4
         let mut forecasts = [forecast(detected)];
@@ -384,6 +482,10 @@ mod tests {
             },
             BoxFitConfig {
                 edge_rank: 0,
+                ..ok.clone()
+            },
+            BoxFitConfig {
+                max_turn_deg: 30.0,
                 ..ok.clone()
             },
         ] {
