@@ -37,10 +37,9 @@ use support::repo_root;
 const RECALL_FLOOR: f32 = 0.7;
 
 /// The most AP@0.5 stripping the camera from `bags/sim_test_20001` may cost the committed
-/// weights: with the boxes fitted to the returns (`box_fit`), the 1.3 points it costs on this
-/// bag (74.5 → 73.2 %; none on the test split, `docs/results.md`, *Boxes fitted to the
-/// returns*) and 0.2 more.
-const CAMERA_STRIPPED_MAX_AP_LOSS: f32 = 0.015;
+/// weights: the 0.7 points that dropping it cost against a LiDAR + map model of the same
+/// training on the test split (`docs/results.md`, *The camera stream*).
+const CAMERA_STRIPPED_MAX_AP_LOSS: f32 = 0.007;
 
 fn bag(name: &str) -> PathBuf {
     repo_root().join("bags").join(name)
@@ -112,7 +111,7 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 /// another order: the bytes changed again, the evaluation `itx replay --eval` prints did not.
 /// Since the thirteenth stage the weights fuse the bag's front camera; since `box_fit` the boxes
 /// are fitted to the returns.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0xe570_3c89_54ff_bca9;
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x4e18_fbca_1c86_2bbd;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
