@@ -55,7 +55,7 @@ fn bench(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("35k_returns", count), &detected, |b, d| {
             b.iter_batched(
                 || d.clone(),
-                |mut f| fit_boxes(&config, &returns, &mut f),
+                |mut f| fit_boxes(&config, &returns, [0.0, 0.0], &mut f),
                 criterion::BatchSize::SmallInput,
             )
         });

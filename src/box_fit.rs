@@ -101,14 +101,20 @@ impl BoxFitConfig {
 /// Side of the buckets the returns are sorted into [m]: a car's box spans a few of them.
 const BUCKET_M: f32 = 2.0;
 
-/// Fits every forecast's box to `returns` (`[x, y, height above ground]` [m] in `base_link`,
-/// the sensor near its origin: [`crate::frontend::BevFrame::returns`]); a forecast's waypoints
-/// move with its box's centre. Nothing changes when `config.enabled` is false.
-pub fn fit_boxes(config: &BoxFitConfig, returns: &[[f32; 3]], forecasts: &mut [ActorForecast]) {
+/// Fits every forecast's box to `returns` (`[x, y, height above ground]` [m] in `base_link`:
+/// [`crate::frontend::BevFrame::returns`]), seen from a sensor at `sensor_xy_m` (`base_link`
+/// [m]); a forecast's waypoints move with its box's centre. Nothing changes when
+/// `config.enabled` is false.
+pub fn fit_boxes(
+    config: &BoxFitConfig,
+    returns: &[[f32; 3]],
+    sensor_xy_m: [f32; 2],
+    forecasts: &mut [ActorForecast],
+) {
     if !config.enabled || forecasts.is_empty() {
         return;
     }
-    let fitter = BoxFitter::new(config, returns);
+    let fitter = BoxFitter::new(config, returns, sensor_xy_m);
     for forecast in forecasts {
         let Some(fitted) = fitter.fit(&forecast.bbox) else {
             continue;
@@ -188,12 +194,13 @@ struct BoxFitter<'a> {
     /// `starts[b]..starts[b + 1]`: bucket `b`'s points.
     starts: Vec<usize>,
     origin_m: [f32; 2],
+    sensor_xy_m: [f32; 2],
     rows: usize,
     cols: usize,
 }
 
 impl<'a> BoxFitter<'a> {
-    fn new(config: &'a BoxFitConfig, returns: &[[f32; 3]]) -> Self {
+    fn new(config: &'a BoxFitConfig, returns: &[[f32; 3]], sensor_xy_m: [f32; 2]) -> Self {
         let band: Vec<[f32; 2]> = returns
             .iter()
             .filter(|p| p[2] >= config.min_height_m && p[2] <= config.max_height_m)
@@ -220,6 +227,7 @@ impl<'a> BoxFitter<'a> {
             points: Vec::new(),
             starts: vec![0; rows * cols + 1],
             origin_m: lo,
+            sensor_xy_m,
             rows,
             cols,
         };
@@ -279,7 +287,7 @@ impl<'a> BoxFitter<'a> {
         if inside.len() < cfg.min_returns {
             return None;
         }
-        let mut sensor = local([0.0, 0.0]);
+        let mut sensor = local(self.sensor_xy_m);
         let turn = best_turn(&inside, cfg.max_turn_deg);
         if turn != 0.0 {
             for q in inside.iter_mut().chain(std::iter::once(&mut sensor)) {
@@ -324,6 +332,8 @@ impl<'a> BoxFitter<'a> {
 mod tests {
     use super::*;
     use crate::model::ForecastWaypoint;
+
+    const SENSOR_AT_ORIGIN: [f32; 2] = [0.0, 0.0];
 
     /// A car at x ∈ [10, 14] m, y ∈ [−2.8, −1] m, seen from the origin: returns on its rear
     /// face and its left side, 0.5–1.4 m above the ground, and road returns beside it.
@@ -374,7 +384,12 @@ mod tests {
         // (x = 14) and right (y = −2.8) edges, which the sensor cannot see, are right.
         let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, 0.0);
         let mut forecasts = [forecast(detected)];
-        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        fit_boxes(
+            &BoxFitConfig::default(),
+            &car_returns(),
+            SENSOR_AT_ORIGIN,
+            &mut forecasts,
+        );
         assert_near(forecasts[0].bbox, BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
         let waypoint = &forecasts[0].waypoints[0];
         assert!(
@@ -388,7 +403,12 @@ mod tests {
         // The same car and box turned by 180°: the box's back is now its +x end.
         let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, std::f32::consts::PI);
         let mut forecasts = [forecast(detected)];
-        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        fit_boxes(
+            &BoxFitConfig::default(),
+            &car_returns(),
+            SENSOR_AT_ORIGIN,
+            &mut forecasts,
+        );
         assert_near(
             forecasts[0].bbox,
             BevBox::new(12.0, -1.9, 4.0, 1.8, std::f32::consts::PI),
@@ -400,7 +420,12 @@ mod tests {
         let off = 3.0f32.to_radians();
         let detected = BevBox::new(12.0, -1.9, 4.0, 1.8, off);
         let mut forecasts = [forecast(detected)];
-        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        fit_boxes(
+            &BoxFitConfig::default(),
+            &car_returns(),
+            SENSOR_AT_ORIGIN,
+            &mut forecasts,
+        );
         let fitted = forecasts[0].bbox;
         // Within one step of the search; the returns at the ends of the 4 m side are then
         // within 3.5 cm of the edge, inside the closeness floor.
@@ -417,7 +442,7 @@ mod tests {
             ..BoxFitConfig::default()
         };
         let mut forecasts = [forecast(detected)];
-        fit_boxes(&kept, &car_returns(), &mut forecasts);
+        fit_boxes(&kept, &car_returns(), SENSOR_AT_ORIGIN, &mut forecasts);
         assert_eq!(forecasts[0].bbox.yaw_rad, off);
     }
 
@@ -425,7 +450,12 @@ mod tests {
     fn a_box_falling_short_of_its_returns_grows_to_them() {
         let detected = BevBox::new(12.2, -1.9, 3.6, 1.8, 0.0); // rear at 10.4
         let mut forecasts = [forecast(detected)];
-        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        fit_boxes(
+            &BoxFitConfig::default(),
+            &car_returns(),
+            SENSOR_AT_ORIGIN,
+            &mut forecasts,
+        );
         assert_near(forecasts[0].bbox, BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
     }
 
@@ -433,7 +463,12 @@ mod tests {
     fn an_edge_moves_at_most_max_shift() {
         let detected = BevBox::new(11.0, -1.9, 6.0, 1.8, 0.0); // rear 2 m beyond the car's
         let mut forecasts = [forecast(detected)];
-        fit_boxes(&BoxFitConfig::default(), &car_returns(), &mut forecasts);
+        fit_boxes(
+            &BoxFitConfig::default(),
+            &car_returns(),
+            SENSOR_AT_ORIGIN,
+            &mut forecasts,
+        );
         assert_near(forecasts[0].bbox, BevBox::new(11.4, -1.9, 5.2, 1.8, 0.0));
     }
 
@@ -443,7 +478,7 @@ mod tests {
         let road_only: Vec<[f32; 3]> = car_returns().into_iter().filter(|p| p[2] < 0.1).collect();
         let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, 0.0);
         let mut forecasts = [forecast(detected)];
-        fit_boxes(&config, &road_only, &mut forecasts);
+        fit_boxes(&config, &road_only, SENSOR_AT_ORIGIN, &mut forecasts);
         assert_eq!(
             forecasts[0].bbox, detected,
             "road returns are below min_height_m"
@@ -452,15 +487,43 @@ mod tests {
         let around_the_sensor = BevBox::new(0.0, 0.0, 4.0, 2.0, 0.0);
         let returns: Vec<[f32; 3]> = (0..40).map(|i| [-2.0 + 0.1 * i as f32, 1.0, 1.0]).collect();
         let mut forecasts = [forecast(around_the_sensor)];
-        fit_boxes(&config, &returns, &mut forecasts);
+        fit_boxes(&config, &returns, SENSOR_AT_ORIGIN, &mut forecasts);
         assert_eq!(forecasts[0].bbox, around_the_sensor);
         let disabled = BoxFitConfig {
             enabled: false,
             ..config
         };
         let mut forecasts = [forecast(detected)];
-        fit_boxes(&disabled, &car_returns(), &mut forecasts);
+        fit_boxes(&disabled, &car_returns(), SENSOR_AT_ORIGIN, &mut forecasts);
         assert_eq!(forecasts[0].bbox, detected);
+    }
+
+    #[test]
+    fn which_faces_are_seen_depends_on_where_the_sensor_is() {
+        // A car beside the ego, x ∈ [0.5, 4.5], y ∈ [2, 3.8]: the returns on its right side
+        // start at x = 1 (its back end occluded), and the box is right. An Autoware-style
+        // `base_link` on the rear axle has the LiDAR 1.5 m ahead of it, level with the car.
+        let returns: Vec<[f32; 3]> = (0..20)
+            .flat_map(|i| [0.5, 0.9].map(|h| [1.0 + 3.5 * i as f32 / 19.0, 2.0, h]))
+            .collect();
+        let detected = BevBox::new(2.5, 2.9, 4.0, 1.8, 0.0);
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(
+            &BoxFitConfig::default(),
+            &returns,
+            [1.5, 0.0],
+            &mut forecasts,
+        );
+        assert_near(forecasts[0].bbox, detected);
+        // Seen from the origin its back would be a visible face, and the box would shrink.
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(
+            &BoxFitConfig::default(),
+            &returns,
+            SENSOR_AT_ORIGIN,
+            &mut forecasts,
+        );
+        assert!(forecasts[0].bbox.length_m < 3.6, "{:?}", forecasts[0].bbox);
     }
 
     #[test]

@@ -308,7 +308,7 @@ fn shared_detector_frame(
                 .inference_net()
                 .predict(found.features.clone(), &found.detections)
                 .map_err(model_error)?;
-            fit_boxes(box_fit, &input.returns, &mut actors);
+            fit_boxes(box_fit, &input.returns, input.sensor_xy_m, &mut actors);
             let times = StageTimes {
                 prediction_s: started.elapsed().as_secs_f64(),
                 ..found.times

@@ -101,6 +101,9 @@ pub struct BevFrame<'a> {
     /// The newest sweep's returns in the grid and its height range: `[x, y, height]`, x and y
     /// in `base_link` [m], the height above the ground the tensor subtracted [m].
     pub returns: &'a [[f32; 3]],
+    /// Where the newest sweep's sensor was, x and y in `base_link` [m]: what its returns were
+    /// seen from.
+    pub sensor_xy_m: [f32; 2],
     pub stats: VoxelizeStats,
     /// Points of the newest sweep as decoded.
     pub newest_sweep_points: usize,
@@ -309,6 +312,9 @@ impl Frontend {
             ground_z_m: &m.ground_z_m,
         });
         let inputs = self.sweeps.compensated();
+        let sensor = inputs
+            .first()
+            .map_or_else(Default::default, |s| s.base_from_sensor.translation.vector);
         let stats = self.voxelizer.voxelize_keeping_returns(
             &inputs,
             channels,
@@ -320,6 +326,7 @@ impl Frontend {
             stamp_ns,
             tensor: &self.tensor,
             returns: &self.newest_returns,
+            sensor_xy_m: [sensor.x as f32, sensor.y as f32],
             stats,
             newest_sweep_points,
             sweeps_used: inputs.len(),

@@ -87,6 +87,8 @@ pub struct SampleFrame {
     pub bev: BevTensor,
     /// The newest sweep's returns as the front end kept them ([`crate::frontend::BevFrame::returns`]).
     pub returns: Vec<[f32; 3]>,
+    /// The newest sweep's sensor, x and y in `base_link` [m].
+    pub sensor_xy_m: [f32; 2],
     /// Every labelled actor, in `base_link` of the sample's stamp ([`ground_truth_in_base`]).
     pub ground_truth: Vec<EvalActor>,
     /// Pose of that `base_link` in `map`.
@@ -315,7 +317,11 @@ impl ExampleBuilder {
             frontend.on_point_cloud(sweep)?;
         }
         let newest = frontend.on_point_cloud(last)?;
-        let (bev, returns) = (newest.tensor.clone(), newest.returns.to_vec());
+        let (bev, returns, sensor_xy_m) = (
+            newest.tensor.clone(),
+            newest.returns.to_vec(),
+            newest.sensor_xy_m,
+        );
         let (fixed, base) = (
             &self.perception.sweeps.fixed_frame,
             &self.perception.sweeps.base_frame,
@@ -332,6 +338,7 @@ impl ExampleBuilder {
         Ok(SampleFrame {
             bev,
             returns,
+            sensor_xy_m,
             ground_truth,
             map_from_base,
             camera,

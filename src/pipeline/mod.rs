@@ -154,7 +154,12 @@ impl Answer {
                         mut forecasts,
                         cameras_fused,
                     } = answer;
-                    fit_boxes(&self.box_fit, frame.returns, &mut forecasts);
+                    fit_boxes(
+                        &self.box_fit,
+                        frame.returns,
+                        frame.sensor_xy_m,
+                        &mut forecasts,
+                    );
                     let tracks =
                         self.tracker
                             .update(frame.stamp_ns, &frame.fixed_from_base, &forecasts);
