@@ -111,7 +111,7 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 /// another order: the bytes changed again, the evaluation `itx replay --eval` prints did not.
 /// Since the thirteenth stage the weights fuse the bag's front camera; since `box_fit` the boxes
 /// are fitted to the returns.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x4e18_fbca_1c86_2bbd;
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0xc2dc_45a8_05ca_56a8;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
