@@ -2,8 +2,8 @@
 //!
 //! The detector regresses each box from one 1.6 m output cell (stride 4 over 0.4 m voxels,
 //! paper §III-A), so its edges carry the training set's size prior: on real cars the boxes are
-//! half a metre long, all of it on the side facing the sensor (docs/results.md, *Box
-//! errors*). The faces the sensor sees are measured, though: their returns are the vehicle's
+//! half a metre too long, all of it on the side facing the sensor (docs/results.md, *Boxes
+//! fitted to the returns*). The faces the sensor sees are measured, though: their returns are the vehicle's
 //! extent on that side. Each box's sensor-facing edges are moved onto the returns inside it,
 //! as Autoware's shape estimation fits a cluster's L-shape; the far edges, which the sensor
 //! cannot see, stay where the network put them. Before that the heading is turned, by a few
@@ -100,6 +100,9 @@ impl BoxFitConfig {
 
 /// Side of the buckets the returns are sorted into [m]: a car's box spans a few of them.
 const BUCKET_M: f32 = 2.0;
+/// Most buckets along each axis (2 km): returns beyond share the outermost ones, so no input
+/// sets the buckets' memory (the front end's returns lie within its grid anyway).
+const MAX_BUCKETS_PER_AXIS: usize = 1024;
 
 /// Fits every forecast's box to `returns` (`[x, y, height above ground]` [m] in `base_link`:
 /// [`crate::frontend::BevFrame::returns`]), seen from a sensor at `sensor_xy_m` (`base_link`
@@ -218,7 +221,7 @@ impl<'a> BoxFitter<'a> {
             if band.is_empty() {
                 1
             } else {
-                ((hi[k] - lo[k]) / BUCKET_M) as usize + 1
+                (((hi[k] - lo[k]) / BUCKET_M) as usize + 1).min(MAX_BUCKETS_PER_AXIS)
             }
         };
         let (rows, cols) = (cells(0), cells(1));
@@ -259,8 +262,8 @@ impl<'a> BoxFitter<'a> {
         r * self.cols + c
     }
 
-    /// `bbox` with its sensor-facing edges on the returns it covers; `None` when it covers
-    /// too few or no edge faces the sensor.
+    /// `bbox` turned to the L-shape of the returns it covers and with its sensor-facing edges
+    /// on them; `None` when it covers too few or no edge faces the sensor.
     fn fit(&self, bbox: &BevBox) -> Option<BevBox> {
         let cfg = self.config;
         let (sin, cos) = bbox.yaw_rad.sin_cos();

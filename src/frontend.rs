@@ -145,7 +145,7 @@ pub struct Frontend {
     sweeps: SweepBuffer,
     voxelizer: Voxelizer,
     tensor: BevTensor,
-    /// The newest sweep's binned returns ([`BevFrame::returns`]), reused across frames.
+    /// The newest sweep's binned returns ([`BevFrame::returns`]), replaced each frame.
     newest_returns: Vec<[f32; 3]>,
     limits: PointCloudLimits,
     newest_tf_stamp_ns: Option<i64>,
