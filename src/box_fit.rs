@@ -106,8 +106,8 @@ const MAX_BUCKETS_PER_AXIS: usize = 1024;
 
 /// Fits every forecast's box to `returns` (`[x, y, height above ground]` [m] in `base_link`:
 /// [`crate::frontend::BevFrame::returns`]), seen from a sensor at `sensor_xy_m` (`base_link`
-/// [m]); a forecast's waypoints move rigidly with its box (turned about its centre, then
-/// shifted with it). Nothing changes when `config.enabled` is false.
+/// [m]); a forecast's waypoints move with its box's centre. Nothing changes when
+/// `config.enabled` is false.
 pub fn fit_boxes(
     config: &BoxFitConfig,
     returns: &[[f32; 3]],
@@ -122,14 +122,13 @@ pub fn fit_boxes(
         let Some(fitted) = fitter.fit(&forecast.bbox) else {
             continue;
         };
-        let old = forecast.bbox;
-        let turn = fitted.yaw_rad - old.yaw_rad;
+        let (dx, dy) = (
+            fitted.x_m - forecast.bbox.x_m,
+            fitted.y_m - forecast.bbox.y_m,
+        );
         for waypoint in &mut forecast.waypoints {
-            // `rotated` turns the frame; the point turns the other way round.
-            let [x, y] = rotated([waypoint.x_m - old.x_m, waypoint.y_m - old.y_m], -turn);
-            waypoint.x_m = fitted.x_m + x;
-            waypoint.y_m = fitted.y_m + y;
-            waypoint.yaw_rad += turn;
+            waypoint.x_m += dx;
+            waypoint.y_m += dy;
         }
         forecast.bbox = fitted;
     }
@@ -440,21 +439,6 @@ mod tests {
         assert!(
             (rear - 10.0).abs() < 0.05 && (left + 1.0).abs() < 0.05,
             "the seen edges on the returns: {fitted:?}"
-        );
-        // The trajectory turns with the box: its waypoint 5 m ahead of the box stays 5 m ahead.
-        let waypoint = &forecasts[0].waypoints[0];
-        let ahead = BevBox::new(
-            fitted.x_m + 5.0 * (fitted.yaw_rad - off).cos(),
-            fitted.y_m + 5.0 * (fitted.yaw_rad - off).sin(),
-            0.0,
-            0.0,
-            fitted.yaw_rad,
-        );
-        assert!(
-            (waypoint.x_m - ahead.x_m).abs() < 1e-4
-                && (waypoint.y_m - ahead.y_m).abs() < 1e-4
-                && (waypoint.yaw_rad - fitted.yaw_rad).abs() < 1e-5,
-            "{waypoint:?} != {ahead:?}"
         );
         let kept = BoxFitConfig {
             max_turn_deg: 0.0,
