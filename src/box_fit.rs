@@ -368,6 +368,29 @@ mod tests {
         }
     }
 
+    /// `detected` as a forecast, fitted with `config` to `returns` seen from `sensor_xy_m`.
+    fn fitted(
+        config: &BoxFitConfig,
+        returns: &[[f32; 3]],
+        sensor_xy_m: [f32; 2],
+        detected: BevBox,
+    ) -> ActorForecast {
+        let mut forecasts = [forecast(detected)];
+        fit_boxes(config, returns, sensor_xy_m, &mut forecasts);
+        let [fit] = forecasts;
+        fit
+    }
+
+    /// `detected` fitted with the defaults to [`car_returns`] seen from the origin.
+    fn fitted_to_car(detected: BevBox) -> ActorForecast {
+        fitted(
+            &BoxFitConfig::default(),
+            &car_returns(),
+            SENSOR_AT_ORIGIN,
+            detected,
+        )
+    }
+
     fn assert_near(got: BevBox, want: BevBox) {
         let close = [
             (got.x_m, want.x_m),
@@ -386,15 +409,9 @@ mod tests {
         // 0.5 m too far toward the sensor at the rear and 0.3 m at the left side; the front
         // (x = 14) and right (y = −2.8) edges, which the sensor cannot see, are right.
         let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, 0.0);
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(
-            &BoxFitConfig::default(),
-            &car_returns(),
-            SENSOR_AT_ORIGIN,
-            &mut forecasts,
-        );
-        assert_near(forecasts[0].bbox, BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
-        let waypoint = &forecasts[0].waypoints[0];
+        let fit = fitted_to_car(detected);
+        assert_near(fit.bbox, BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
+        let waypoint = &fit.waypoints[0];
         assert!(
             (waypoint.x_m - 17.0).abs() < 1e-4 && (waypoint.y_m + 1.9).abs() < 1e-4,
             "the trajectory moves with the box: {waypoint:?}"
@@ -405,15 +422,9 @@ mod tests {
     fn the_fit_is_the_same_in_any_heading() {
         // The same car and box turned by 180°: the box's back is now its +x end.
         let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, std::f32::consts::PI);
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(
-            &BoxFitConfig::default(),
-            &car_returns(),
-            SENSOR_AT_ORIGIN,
-            &mut forecasts,
-        );
+        let fit = fitted_to_car(detected);
         assert_near(
-            forecasts[0].bbox,
+            fit.bbox,
             BevBox::new(12.0, -1.9, 4.0, 1.8, std::f32::consts::PI),
         );
     }
@@ -422,57 +433,38 @@ mod tests {
     fn a_heading_a_few_degrees_off_turns_to_the_returns_l_shape() {
         let off = 3.0f32.to_radians();
         let detected = BevBox::new(12.0, -1.9, 4.0, 1.8, off);
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(
-            &BoxFitConfig::default(),
-            &car_returns(),
-            SENSOR_AT_ORIGIN,
-            &mut forecasts,
-        );
-        let fitted = forecasts[0].bbox;
+        let fit = fitted_to_car(detected);
+        let turned = fit.bbox;
         // Within one step of the search; the returns at the ends of the 4 m side are then
         // within 3.5 cm of the edge, inside the closeness floor.
         let step = TURN_STEP_DEG.to_radians();
-        assert!(fitted.yaw_rad.abs() <= step + 1e-4, "{fitted:?}");
-        let rear = fitted.x_m - 0.5 * fitted.length_m;
-        let left = fitted.y_m + 0.5 * fitted.width_m;
+        assert!(turned.yaw_rad.abs() <= step + 1e-4, "{turned:?}");
+        let rear = turned.x_m - 0.5 * turned.length_m;
+        let left = turned.y_m + 0.5 * turned.width_m;
         assert!(
             (rear - 10.0).abs() < 0.05 && (left + 1.0).abs() < 0.05,
-            "the seen edges on the returns: {fitted:?}"
+            "the seen edges on the returns: {turned:?}"
         );
         let kept = BoxFitConfig {
             max_turn_deg: 0.0,
             ..BoxFitConfig::default()
         };
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(&kept, &car_returns(), SENSOR_AT_ORIGIN, &mut forecasts);
-        assert_eq!(forecasts[0].bbox.yaw_rad, off);
+        let fit = fitted(&kept, &car_returns(), SENSOR_AT_ORIGIN, detected);
+        assert_eq!(fit.bbox.yaw_rad, off);
     }
 
     #[test]
     fn a_box_falling_short_of_its_returns_grows_to_them() {
         let detected = BevBox::new(12.2, -1.9, 3.6, 1.8, 0.0); // rear at 10.4
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(
-            &BoxFitConfig::default(),
-            &car_returns(),
-            SENSOR_AT_ORIGIN,
-            &mut forecasts,
-        );
-        assert_near(forecasts[0].bbox, BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
+        let fit = fitted_to_car(detected);
+        assert_near(fit.bbox, BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
     }
 
     #[test]
     fn an_edge_moves_at_most_max_shift() {
         let detected = BevBox::new(11.0, -1.9, 6.0, 1.8, 0.0); // rear 2 m beyond the car's
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(
-            &BoxFitConfig::default(),
-            &car_returns(),
-            SENSOR_AT_ORIGIN,
-            &mut forecasts,
-        );
-        assert_near(forecasts[0].bbox, BevBox::new(11.4, -1.9, 5.2, 1.8, 0.0));
+        let fit = fitted_to_car(detected);
+        assert_near(fit.bbox, BevBox::new(11.4, -1.9, 5.2, 1.8, 0.0));
     }
 
     #[test]
@@ -480,25 +472,19 @@ mod tests {
         let config = BoxFitConfig::default();
         let road_only: Vec<[f32; 3]> = car_returns().into_iter().filter(|p| p[2] < 0.1).collect();
         let detected = BevBox::new(11.75, -1.75, 4.5, 2.1, 0.0);
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(&config, &road_only, SENSOR_AT_ORIGIN, &mut forecasts);
-        assert_eq!(
-            forecasts[0].bbox, detected,
-            "road returns are below min_height_m"
-        );
+        let fit = fitted(&config, &road_only, SENSOR_AT_ORIGIN, detected);
+        assert_eq!(fit.bbox, detected, "road returns are below min_height_m");
         // The sensor inside the box's footprint sees none of its faces from outside.
         let around_the_sensor = BevBox::new(0.0, 0.0, 4.0, 2.0, 0.0);
         let returns: Vec<[f32; 3]> = (0..40).map(|i| [-2.0 + 0.1 * i as f32, 1.0, 1.0]).collect();
-        let mut forecasts = [forecast(around_the_sensor)];
-        fit_boxes(&config, &returns, SENSOR_AT_ORIGIN, &mut forecasts);
-        assert_eq!(forecasts[0].bbox, around_the_sensor);
+        let fit = fitted(&config, &returns, SENSOR_AT_ORIGIN, around_the_sensor);
+        assert_eq!(fit.bbox, around_the_sensor);
         let disabled = BoxFitConfig {
             enabled: false,
             ..config
         };
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(&disabled, &car_returns(), SENSOR_AT_ORIGIN, &mut forecasts);
-        assert_eq!(forecasts[0].bbox, detected);
+        let fit = fitted(&disabled, &car_returns(), SENSOR_AT_ORIGIN, detected);
+        assert_eq!(fit.bbox, detected);
     }
 
     #[test]
@@ -510,23 +496,16 @@ mod tests {
             .flat_map(|i| [0.5, 0.9].map(|h| [1.0 + 3.5 * i as f32 / 19.0, 2.0, h]))
             .collect();
         let detected = BevBox::new(2.5, 2.9, 4.0, 1.8, 0.0);
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(
-            &BoxFitConfig::default(),
-            &returns,
-            [1.5, 0.0],
-            &mut forecasts,
-        );
-        assert_near(forecasts[0].bbox, detected);
+        let fit = fitted(&BoxFitConfig::default(), &returns, [1.5, 0.0], detected);
+        assert_near(fit.bbox, detected);
         // Seen from the origin its back would be a visible face, and the box would shrink.
-        let mut forecasts = [forecast(detected)];
-        fit_boxes(
+        let fit = fitted(
             &BoxFitConfig::default(),
             &returns,
             SENSOR_AT_ORIGIN,
-            &mut forecasts,
+            detected,
         );
-        assert!(forecasts[0].bbox.length_m < 3.6, "{:?}", forecasts[0].bbox);
+        assert!(fit.bbox.length_m < 3.6, "{:?}", fit.bbox);
     }
 
     #[test]
