@@ -178,6 +178,25 @@ impl World {
         }
     }
 
+    /// Adds a part of static object `object`: a box of `kind` standing on the ground at `xy`
+    /// ([`Self::standing`]).
+    fn add_standing(
+        &mut self,
+        kind: StaticKind,
+        object: u32,
+        xy: Vector2<f64>,
+        size_m: Vector3<f64>,
+        yaw_rad: f64,
+        lift_m: f64,
+    ) {
+        let shape = self.standing(xy, size_m, yaw_rad, lift_m);
+        self.statics.push(StaticPart {
+            kind,
+            shape,
+            object,
+        });
+    }
+
     /// Whether a footprint stays on materials no better than `allowed` (e.g. off the road).
     fn footprint_clear(&self, corners: &[Vector2<f64>], allowed: Surface) -> bool {
         let centre = corners.iter().sum::<Vector2<f64>>() / corners.len() as f64;
@@ -217,13 +236,15 @@ impl World {
                     let mut s = s_lo;
                     while s + 3.5 < s_hi {
                         let c = at(s + 1.75, half - 0.4);
-                        let shape =
-                            self.standing(c, Vector3::new(3.4, 0.5, 0.8), heading(s + 1.75), 0.0);
-                        self.statics.push(StaticPart {
-                            kind: StaticKind::Barrier,
-                            shape,
+                        let size = Vector3::new(3.4, 0.5, 0.8);
+                        self.add_standing(
+                            StaticKind::Barrier,
                             object,
-                        });
+                            c,
+                            size,
+                            heading(s + 1.75),
+                            0.0,
+                        );
                         s += 3.7;
                     }
                     object += 1;
@@ -233,12 +254,8 @@ impl World {
                     let c = at(s, half + 0.5);
                     let height_m = rng.random_range(5.0..8.0);
                     if self.on_sidewalk(c) {
-                        let shape = self.standing(c, Vector3::new(0.25, 0.25, height_m), 0.0, 0.0);
-                        self.statics.push(StaticPart {
-                            kind: StaticKind::Pole,
-                            shape,
-                            object,
-                        });
+                        let size = Vector3::new(0.25, 0.25, height_m);
+                        self.add_standing(StaticKind::Pole, object, c, size, 0.0, 0.0);
                         object += 1;
                     }
                     s += rng.random_range(25.0..40.0);
@@ -251,20 +268,12 @@ impl World {
                     let crown = rng.random_range(2.5..4.5);
                     let crown_h = rng.random_range(2.5..4.0);
                     if self.on_sidewalk(c) {
-                        let trunk = self.standing(c, Vector3::new(0.35, 0.35, trunk_h), 0.0, 0.0);
-                        self.statics.push(StaticPart {
-                            kind: StaticKind::Trunk,
-                            shape: trunk,
-                            object,
-                        });
+                        let trunk = Vector3::new(0.35, 0.35, trunk_h);
+                        self.add_standing(StaticKind::Trunk, object, c, trunk, 0.0, 0.0);
                         for yaw in [0.0, std::f64::consts::FRAC_PI_4] {
                             let size = Vector3::new(crown, crown, crown_h);
-                            let shape = self.standing(c, size, yaw + heading(s), trunk_h);
-                            self.statics.push(StaticPart {
-                                kind: StaticKind::Foliage,
-                                shape,
-                                object,
-                            });
+                            let yaw = yaw + heading(s);
+                            self.add_standing(StaticKind::Foliage, object, c, size, yaw, trunk_h);
                         }
                         object += 1;
                     }
@@ -290,12 +299,7 @@ impl World {
                                 .footprint_clear(&footprint(c, length, depth, yaw), Surface::Grass)
                         {
                             let size = Vector3::new(length, depth, rng.random_range(5.0..20.0));
-                            let shape = self.standing(c, size, yaw, 0.0);
-                            self.statics.push(StaticPart {
-                                kind: StaticKind::Building,
-                                shape,
-                                object,
-                            });
+                            self.add_standing(StaticKind::Building, object, c, size, yaw, 0.0);
                             object += 1;
                         }
                         s += length + rng.random_range(0.0..6.0);
@@ -345,12 +349,7 @@ impl World {
                             let corners = footprint(c, piece_m, depth_m, yaw);
                             if self.footprint_clear(&corners, Surface::Grass) {
                                 let size = Vector3::new(piece_m, depth_m, height_m);
-                                let shape = self.standing(c, size, yaw, 0.0);
-                                self.statics.push(StaticPart {
-                                    kind,
-                                    shape,
-                                    object,
-                                });
+                                self.add_standing(kind, object, c, size, yaw, 0.0);
                             }
                         }
                         object += 1;
@@ -367,12 +366,7 @@ impl World {
                     let c = at(s, half + SIDEWALK_M + rng.random_range(0.5..6.0));
                     let yaw = rng.random_range(0.0..std::f64::consts::PI);
                     if self.footprint_clear(&footprint(c, size.x, size.y, yaw), Surface::Grass) {
-                        let shape = self.standing(c, size, yaw, 0.0);
-                        self.statics.push(StaticPart {
-                            kind: StaticKind::Foliage,
-                            shape,
-                            object,
-                        });
+                        self.add_standing(StaticKind::Foliage, object, c, size, yaw, 0.0);
                         object += 1;
                     }
                     s += rng.random_range(6.0..30.0);
@@ -407,17 +401,10 @@ impl World {
                         if self.on_sidewalk(at(s)) && self.on_sidewalk(at(mid)) {
                             let post = Vector3::new(0.15, 0.15, 0.78);
                             let beam = Vector3::new(PIECE_M, 0.3, 0.33);
-                            for shape in [
-                                self.standing(at(s), post, heading(s), 0.0),
-                                // `standing` lifts from 0.3 m below the ground: 0.45 m up.
-                                self.standing(at(mid), beam, heading(mid), 0.75),
-                            ] {
-                                self.statics.push(StaticPart {
-                                    kind: StaticKind::Barrier,
-                                    shape,
-                                    object,
-                                });
-                            }
+                            let barrier = StaticKind::Barrier;
+                            self.add_standing(barrier, object, at(s), post, heading(s), 0.0);
+                            // `standing` lifts from 0.3 m below the ground: 0.45 m up.
+                            self.add_standing(barrier, object, at(mid), beam, heading(mid), 0.75);
                         }
                         s += PIECE_M;
                     }
@@ -464,12 +451,8 @@ impl World {
                                     along * cos - across * sin,
                                     along * sin + across * cos,
                                 );
-                                let shape = self.standing(at, Vector3::from(size), yaw, lift);
-                                self.statics.push(StaticPart {
-                                    kind: StaticKind::Bicycle,
-                                    shape,
-                                    object,
-                                });
+                                let size = Vector3::from(size);
+                                self.add_standing(StaticKind::Bicycle, object, at, size, yaw, lift);
                             }
                             object += 1;
                         }
