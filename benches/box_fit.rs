@@ -1,11 +1,12 @@
 //! Fitting one frame's detections to its returns (`box_fit`): 35 000 returns spread like a
 //! spinning LiDAR's, and 50 or 200 boxes of car size 5–50 m from the sensor (the decoder keeps
-//! up to a few hundred detections above its 0.1 score threshold).
+//! up to a few hundred detections above its 0.1 score threshold), each classed a car, so each
+//! is also checked against its height.
 //! Run: `cargo bench --bench box_fit`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use interaction_transformer::box_fit::{fit_boxes, BoxFitConfig};
-use interaction_transformer::boxes::BevBox;
+use interaction_transformer::boxes::{BevBox, ClassProbabilities};
 use interaction_transformer::model::ActorForecast;
 use rand::{rngs::StdRng, Rng, SeedableRng};
 
@@ -38,7 +39,7 @@ fn forecasts(rng: &mut StdRng, count: usize) -> Vec<ActorForecast> {
                 ),
                 score: 0.5,
                 class: None,
-                class_probabilities: None,
+                class_probabilities: Some(ClassProbabilities([0.9, 0.05, 0.05, 0.0])),
                 waypoints: Vec::new(),
             }
         })

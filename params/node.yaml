@@ -46,7 +46,8 @@
       # layer each, values 0-100) for map servers that publish occupancy grids.
       occupancy_grids: false
     # The detected boxes fitted to the newest sweep's returns: each box's edges that face the
-    # sensor are moved onto the returns inside it (docs/results.md, *Boxes fitted to the returns*).
+    # sensor are moved onto the returns inside it, and car-like boxes over something taller
+    # than a car scored down (docs/results.md, *Boxes fitted to the returns*).
     box_fit:
       enabled: true
       # Returns counted: this high above the ground and no higher [m].
@@ -63,6 +64,13 @@
       # The heading is turned by up to this much [deg], 0..20, to where the returns lie
       # closest to two edges (an L); 0 keeps the network's.
       max_turn_deg: 5.0
+      # A detection the classification head calls a car whose returns stand, without a gap,
+      # taller than this [m] (a wall, a hedge) has its score multiplied by
+      # too_tall_score_factor, 0..1 (1 keeps it), unless the head gives it at least
+      # tall_class_probability, 0..1, of a van, truck or bus.
+      car_top_m: 2.0
+      tall_class_probability: 0.7
+      too_tall_score_factor: 0.2
     # Tracking of the predicted actors across frames (ids in ~/output/actors, UUIDs in
     # ~/output/objects, ~/output/tracked_objects).
     tracker:

@@ -9,11 +9,17 @@
 //! cannot see, stay where the network put them. Before that the heading is turned, by a few
 //! degrees at most, to where the returns lie closest to two edges. A box with too few returns
 //! is left alone.
+//!
+//! The returns also say how tall the thing in the box stands. A detection the classification
+//! head calls a car whose returns rise, without a gap, above any car's roof is a wall, a hedge
+//! or a fence more likely than a car: on the real KITTI frames seven in ten confident false
+//! positives within 30 m are such (docs/results.md, *Boxes checked against their height*). Its
+//! score is scaled down. Returns above a gap (branches over a parked car) do not count.
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::boxes::BevBox;
+use crate::boxes::{BevBox, VehicleClass};
 use crate::model::ActorForecast;
 
 /// How boxes are fitted to the returns: the node's `box_fit` parameters.
@@ -39,6 +45,14 @@ pub struct BoxFitConfig {
     /// The heading is searched this far either side of the network's [deg], in 0.5° steps,
     /// for the one that puts the returns closest to two edges (an L); 0 keeps it.
     pub max_turn_deg: f32,
+    /// The highest a car's returns stand above the ground [m]; a car-like detection whose
+    /// returns rise above it has its score scaled by `too_tall_score_factor`.
+    pub car_top_m: f32,
+    /// A detection the classification head gives at least this probability of a van, truck
+    /// or bus is believed however tall it stands.
+    pub tall_class_probability: f32,
+    /// What a too-tall car-like detection's score is multiplied by (1 keeps it).
+    pub too_tall_score_factor: f32,
 }
 
 impl Default for BoxFitConfig {
@@ -52,6 +66,9 @@ impl Default for BoxFitConfig {
             edge_rank: 2,
             max_shift_m: 0.8,
             max_turn_deg: 5.0,
+            car_top_m: 2.0,
+            tall_class_probability: 0.7,
+            too_tall_score_factor: 0.2,
         }
     }
 }
@@ -69,6 +86,7 @@ impl BoxFitConfig {
             self.margin_m,
             self.max_shift_m,
             self.max_turn_deg,
+            self.car_top_m,
         ]
         .iter()
         .all(|v| v.is_finite());
@@ -86,6 +104,14 @@ impl BoxFitConfig {
                 "margin_m {} must be in 0..=2, max_shift_m {} in 0..=3 and max_turn_deg {} in \
                  0..=20",
                 self.margin_m, self.max_shift_m, self.max_turn_deg
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.tall_class_probability)
+            || !(0.0..=1.0).contains(&self.too_tall_score_factor)
+        {
+            return Err(InvalidBoxFit(format!(
+                "tall_class_probability {} and too_tall_score_factor {} must be in 0..=1",
+                self.tall_class_probability, self.too_tall_score_factor
             )));
         }
         if self.edge_rank == 0 || self.edge_rank > self.min_returns.max(1) {
@@ -106,7 +132,8 @@ const MAX_BUCKETS_PER_AXIS: usize = 1024;
 
 /// Fits every forecast's box to `returns` (`[x, y, height above ground]` [m] in `base_link`:
 /// [`crate::frontend::BevFrame::returns`]), seen from a sensor at `sensor_xy_m` (`base_link`
-/// [m]); a forecast's waypoints move with its box's centre. Nothing changes when
+/// [m]); a forecast's waypoints move with its box's centre, and a car-like forecast whose
+/// returns stand taller than `config.car_top_m` has its score scaled. Nothing changes when
 /// `config.enabled` is false.
 pub fn fit_boxes(
     config: &BoxFitConfig,
@@ -119,25 +146,43 @@ pub fn fit_boxes(
     }
     let fitter = BoxFitter::new(config, returns, sensor_xy_m);
     for forecast in forecasts {
-        let Some(fitted) = fitter.fit(&forecast.bbox) else {
-            continue;
-        };
-        let (dx, dy) = (
-            fitted.x_m - forecast.bbox.x_m,
-            fitted.y_m - forecast.bbox.y_m,
-        );
-        for waypoint in &mut forecast.waypoints {
-            waypoint.x_m += dx;
-            waypoint.y_m += dy;
+        if let Some(fitted) = fitter.fit(&forecast.bbox) {
+            let (dx, dy) = (
+                fitted.x_m - forecast.bbox.x_m,
+                fitted.y_m - forecast.bbox.y_m,
+            );
+            for waypoint in &mut forecast.waypoints {
+                waypoint.x_m += dx;
+                waypoint.y_m += dy;
+            }
+            forecast.bbox = fitted;
         }
-        forecast.bbox = fitted;
+        if fitter.too_tall_for_a_car(forecast) {
+            forecast.score *= config.too_tall_score_factor;
+        }
     }
 }
 
 /// Step of the heading search [deg].
 const TURN_STEP_DEG: f32 = 0.5;
+/// A gap in a box's return heights wider than this [m] ends the thing standing on the ground;
+/// returns above it hang over it. Wider than a 64-beam sensor's rows at 10 m (0.07 m), so a
+/// wall or a car reads as one; a 32-beam sensor's rows (1.33°) are wider apart beyond about
+/// 11 m, where the top then reads low and the check does less.
+const STANDING_GAP_M: f32 = 0.25;
 /// Distances to an edge below this count as this [m] in the closeness score: range noise.
 const CLOSENESS_FLOOR_M: f32 = 0.05;
+
+/// Takes a point [m] to along and across `bbox`, relative to its centre [m]; the heading's
+/// sine and cosine are computed once, not per point.
+fn box_frame(bbox: &BevBox) -> impl Fn([f32; 2]) -> [f32; 2] {
+    let (sin, cos) = bbox.yaw_rad.sin_cos();
+    let (x_m, y_m) = (bbox.x_m, bbox.y_m);
+    move |p| {
+        let (dx, dy) = (p[0] - x_m, p[1] - y_m);
+        [cos * dx + sin * dy, -sin * dx + cos * dy]
+    }
+}
 
 /// `q` [m] in a frame turned by `turn_rad`.
 fn rotated(q: [f32; 2], turn_rad: f32) -> [f32; 2] {
@@ -188,12 +233,27 @@ fn best_turn(points: &[[f32; 2]], max_turn_deg: f32) -> f32 {
     best.1
 }
 
-/// One frame's returns within the height band, bucketed on the ground plane so a box reads
-/// only those near it.
+/// The top [m] of what stands on the ground: the lowest of `heights_m` [m] and those above it
+/// up to the first gap wider than [`STANDING_GAP_M`].
+fn standing_top_m(heights_m: &mut [f32]) -> Option<f32> {
+    heights_m.sort_unstable_by(f32::total_cmp);
+    let (&lowest, rest) = heights_m.split_first()?;
+    let mut top = lowest;
+    for &h in rest {
+        if h - top > STANDING_GAP_M {
+            break;
+        }
+        top = h;
+    }
+    Some(top)
+}
+
+/// One frame's returns above `min_height_m`, bucketed on the ground plane so a box reads only
+/// those near it.
 struct BoxFitter<'a> {
     config: &'a BoxFitConfig,
-    /// x, y [m] in `base_link`, ordered by bucket.
-    points: Vec<[f32; 2]>,
+    /// x, y [m] in `base_link` and the height above the ground [m], ordered by bucket.
+    points: Vec<[f32; 3]>,
     /// `starts[b]..starts[b + 1]`: bucket `b`'s points.
     starts: Vec<usize>,
     origin_m: [f32; 2],
@@ -204,11 +264,10 @@ struct BoxFitter<'a> {
 
 impl<'a> BoxFitter<'a> {
     fn new(config: &'a BoxFitConfig, returns: &[[f32; 3]], sensor_xy_m: [f32; 2]) -> Self {
-        let band: Vec<[f32; 2]> = returns
+        let band: Vec<[f32; 3]> = returns
             .iter()
-            .filter(|p| p[2] >= config.min_height_m && p[2] <= config.max_height_m)
-            .filter(|p| p[0].is_finite() && p[1].is_finite())
-            .map(|p| [p[0], p[1]])
+            .filter(|p| p[2] >= config.min_height_m && p.iter().all(|v| v.is_finite()))
+            .copied()
             .collect();
         let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
         for p in &band {
@@ -234,7 +293,7 @@ impl<'a> BoxFitter<'a> {
             rows,
             cols,
         };
-        let buckets: Vec<usize> = band.iter().map(|p| fitter.bucket(*p)).collect();
+        let buckets: Vec<usize> = band.iter().map(|p| fitter.bucket([p[0], p[1]])).collect();
         for &b in &buckets {
             fitter.starts[b + 1] += 1;
         }
@@ -242,7 +301,7 @@ impl<'a> BoxFitter<'a> {
             fitter.starts[b + 1] += fitter.starts[b];
         }
         let mut next = fitter.starts.clone();
-        fitter.points = vec![[0.0; 2]; band.len()];
+        fitter.points = vec![[0.0; 3]; band.len()];
         for (p, b) in band.into_iter().zip(buckets) {
             fitter.points[next[b]] = p;
             next[b] += 1;
@@ -262,35 +321,59 @@ impl<'a> BoxFitter<'a> {
         r * self.cols + c
     }
 
+    /// The returns within `grow_m` [m] of `bbox`: along (a) and across (b) the box relative
+    /// to its centre [m], and their height [m].
+    fn near(&self, bbox: &BevBox, grow_m: f32) -> impl Iterator<Item = ([f32; 2], f32)> + '_ {
+        let reach = [0.5 * bbox.length_m + grow_m, 0.5 * bbox.width_m + grow_m];
+        let radius = (reach[0] * reach[0] + reach[1] * reach[1]).sqrt();
+        let (r0, c0) = self.cell([bbox.x_m - radius, bbox.y_m - radius]);
+        let (r1, c1) = self.cell([bbox.x_m + radius, bbox.y_m + radius]);
+        let local = box_frame(bbox);
+        (r0..=r1)
+            .flat_map(move |r| {
+                let row = r * self.cols;
+                &self.points[self.starts[row + c0]..self.starts[row + c1 + 1]]
+            })
+            .filter_map(move |p| {
+                let q = local([p[0], p[1]]);
+                (q[0].abs() <= reach[0] && q[1].abs() <= reach[1]).then_some((q, p[2]))
+            })
+    }
+
+    /// Whether `forecast` is car-like (a head gives it under `tall_class_probability` of a
+    /// van, truck or bus) and what stands in its box rises above `car_top_m`; `false`
+    /// without class probabilities or with fewer than `min_returns` returns.
+    fn too_tall_for_a_car(&self, forecast: &ActorForecast) -> bool {
+        let cfg = self.config;
+        let Some(classes) = forecast.class_probabilities else {
+            return false;
+        };
+        if 1.0 - classes.of(VehicleClass::Car) >= cfg.tall_class_probability {
+            return false;
+        }
+        // The fitted edges lie on returns: those within range noise of the box are its own.
+        let mut heights: Vec<f32> = self
+            .near(&forecast.bbox, CLOSENESS_FLOOR_M)
+            .map(|(_, h)| h)
+            .collect();
+        heights.len() >= cfg.min_returns
+            && standing_top_m(&mut heights).is_some_and(|top| top > cfg.car_top_m)
+    }
+
     /// `bbox` turned to the L-shape of the returns it covers and with its sensor-facing edges
     /// on them; `None` when it covers too few or no edge faces the sensor.
     fn fit(&self, bbox: &BevBox) -> Option<BevBox> {
         let cfg = self.config;
-        let (sin, cos) = bbox.yaw_rad.sin_cos();
         let half = [0.5 * bbox.length_m, 0.5 * bbox.width_m];
-        let reach = [half[0] + cfg.margin_m, half[1] + cfg.margin_m];
-        // Along (a) and across (b) the box, relative to its centre.
-        let local = |p: [f32; 2]| {
-            let (dx, dy) = (p[0] - bbox.x_m, p[1] - bbox.y_m);
-            [cos * dx + sin * dy, -sin * dx + cos * dy]
-        };
-        let radius = (reach[0] * reach[0] + reach[1] * reach[1]).sqrt();
-        let (r0, c0) = self.cell([bbox.x_m - radius, bbox.y_m - radius]);
-        let (r1, c1) = self.cell([bbox.x_m + radius, bbox.y_m + radius]);
-        let mut inside: Vec<[f32; 2]> = Vec::new();
-        for r in r0..=r1 {
-            let row = r * self.cols;
-            for &p in &self.points[self.starts[row + c0]..self.starts[row + c1 + 1]] {
-                let q = local(p);
-                if q[0].abs() <= reach[0] && q[1].abs() <= reach[1] {
-                    inside.push(q);
-                }
-            }
-        }
+        let mut inside: Vec<[f32; 2]> = self
+            .near(bbox, cfg.margin_m)
+            .filter(|&(_, h)| h <= cfg.max_height_m)
+            .map(|(q, _)| q)
+            .collect();
         if inside.len() < cfg.min_returns {
             return None;
         }
-        let mut sensor = local(self.sensor_xy_m);
+        let mut sensor = box_frame(bbox)(self.sensor_xy_m);
         let turn = best_turn(&inside, cfg.max_turn_deg);
         if turn != 0.0 {
             for q in inside.iter_mut().chain(std::iter::once(&mut sensor)) {
@@ -334,6 +417,7 @@ impl<'a> BoxFitter<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::boxes::ClassProbabilities;
     use crate::model::ForecastWaypoint;
 
     const SENSOR_AT_ORIGIN: [f32; 2] = [0.0, 0.0];
@@ -533,9 +617,73 @@ mod tests {
                 max_turn_deg: 30.0,
                 ..ok.clone()
             },
+            BoxFitConfig {
+                too_tall_score_factor: 1.5,
+                ..ok.clone()
+            },
+            BoxFitConfig {
+                car_top_m: f32::INFINITY,
+                ..ok.clone()
+            },
         ] {
             let error = bad.validate().unwrap_err().to_string();
             assert!(error.starts_with("box_fit: "), "{error}");
         }
+    }
+
+    /// A box at x ∈ [10, 14] m, y ∈ [−2.8, −1] m over the returns of a face along its left
+    /// side, every 0.1 m from 0.3 m up to `top_m`.
+    fn face_returns(top_m: f32) -> Vec<[f32; 3]> {
+        let rows = ((top_m - 0.3) / 0.1).round() as usize + 1;
+        (0..rows)
+            .flat_map(|row| {
+                (0..20).map(move |i| [10.0 + 0.2 * i as f32, -1.05, 0.3 + 0.1 * row as f32])
+            })
+            .collect()
+    }
+
+    /// The score of a box over `returns` that the head gives `classes` (car, van, truck,
+    /// bus), or none.
+    fn score_over(returns: &[[f32; 3]], classes: Option<[f32; 4]>) -> f32 {
+        let mut detected = forecast(BevBox::new(12.0, -1.9, 4.0, 1.8, 0.0));
+        detected.class_probabilities = classes.map(ClassProbabilities);
+        let mut forecasts = [detected];
+        fit_boxes(
+            &BoxFitConfig::default(),
+            returns,
+            SENSOR_AT_ORIGIN,
+            &mut forecasts,
+        );
+        forecasts[0].score
+    }
+
+    const A_CAR: Option<[f32; 4]> = Some([0.9, 0.05, 0.05, 0.0]);
+
+    #[test]
+    fn a_car_like_box_over_a_wall_is_scored_down() {
+        let wall = face_returns(2.4);
+        let scaled = 0.9 * BoxFitConfig::default().too_tall_score_factor;
+        assert!((score_over(&wall, A_CAR) - scaled).abs() < 1e-6);
+        // As tall as a car: kept.
+        assert_eq!(score_over(&face_returns(1.6), A_CAR), 0.9);
+    }
+
+    #[test]
+    fn a_tall_box_the_head_calls_a_van_or_does_not_class_keeps_its_score() {
+        let wall = face_returns(2.4);
+        assert_eq!(score_over(&wall, Some([0.2, 0.8, 0.0, 0.0])), 0.9);
+        assert_eq!(score_over(&wall, None), 0.9);
+    }
+
+    #[test]
+    fn branches_above_a_gap_do_not_make_a_car_tall() {
+        let mut returns = face_returns(1.5);
+        returns.extend((0..40).map(|i| [10.0 + 0.1 * i as f32, -1.9, 2.6 + 0.01 * i as f32]));
+        assert_eq!(score_over(&returns, A_CAR), 0.9);
+        assert_eq!(
+            standing_top_m(&mut [1.1, 0.3, 2.0, 0.5, 0.7, 0.9]),
+            Some(1.1)
+        );
+        assert_eq!(standing_top_m(&mut []), None);
     }
 }

@@ -305,6 +305,11 @@ mod tests {
         NodeSettings::load(&NodeArgs::parse(line).unwrap())
     }
 
+    /// The error `load(extra)` refuses with.
+    fn refusal(extra: &[&str]) -> String {
+        load(extra).unwrap_err().to_string()
+    }
+
     #[test]
     fn shipped_node_file_loads_and_overrides_reach_both_sections() {
         let file = repo("params/node.yaml");
@@ -337,36 +342,24 @@ mod tests {
 
     #[test]
     fn out_of_range_values_name_the_key_and_range() {
-        let err = load(&["-p", "node.diagnostics_period_s:=0"])
-            .unwrap_err()
-            .to_string();
+        let err = refusal(&["-p", "node.diagnostics_period_s:=0"]);
         assert!(
             err.contains("node.diagnostics_period_s") && err.contains("0 < value <= 60"),
             "{err}"
         );
-        let err = load(&["-p", "node.camera_tolerance_s:=.nan"])
-            .unwrap_err()
-            .to_string();
+        let err = refusal(&["-p", "node.camera_tolerance_s:=.nan"]);
         assert!(err.contains("node.camera_tolerance_s"), "{err}");
-        let err = load(&["-p", "node.input_queue_depth:=0"])
-            .unwrap_err()
-            .to_string();
+        let err = refusal(&["-p", "node.input_queue_depth:=0"]);
         assert!(err.contains("node.input_queue_depth"), "{err}");
-        let err = load(&["-p", "node.cameras:=[front/left]"])
-            .unwrap_err()
-            .to_string();
+        let err = refusal(&["-p", "node.cameras:=[front/left]"]);
         assert!(err.contains("front/left"), "{err}");
-        let err = load(&["-p", "node.camera_fps:=3"]).unwrap_err().to_string();
+        let err = refusal(&["-p", "node.camera_fps:=3"]);
         assert!(err.contains("camera_fps"), "{err}");
-        let err = load(&["-p", "node.camera_transport:=h264"])
-            .unwrap_err()
-            .to_string();
+        let err = refusal(&["-p", "node.camera_transport:=h264"]);
         assert!(err.contains("h264"), "{err}");
-        let err = load(&["-p", "bev.z_bin_m:=-1"]).unwrap_err().to_string();
+        let err = refusal(&["-p", "bev.z_bin_m:=-1"]);
         assert!(err.contains("bev.z_bin_m"), "{err}");
-        let err = load(&["-p", "box_fit.max_shift_m:=5"])
-            .unwrap_err()
-            .to_string();
+        let err = refusal(&["-p", "box_fit.max_shift_m:=5"]);
         assert!(
             err.contains("box_fit") && err.contains("max_shift_m 5"),
             "{err}"
