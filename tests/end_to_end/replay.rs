@@ -110,8 +110,10 @@ fn outputs_digest(topics: &BTreeMap<String, Vec<(i64, Vec<u8>)>>) -> u64 {
 /// The CPU backend's row-band convolutions (`vendor/PATCHES.md`) add the same products in
 /// another order: the bytes changed again, the evaluation `itx replay --eval` prints did not.
 /// Since the thirteenth stage the weights fuse the bag's front camera; since `box_fit` the boxes
-/// are fitted to the returns.
-const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0xc2dc_45a8_05ca_56a8;
+/// are fitted to the returns, and since its height check a few car-like boxes over tall returns
+/// are scored down (the bag's AP, 74.5 / 39.5 %, did not change); the classification head was
+/// retrained since (its classes and probabilities changed, the boxes did not).
+const SIM_TEST_20001_OUTPUTS_DIGEST: u64 = 0x0c5f_8914_4ac7_d479;
 
 #[test]
 fn every_sweep_is_answered_and_the_vehicles_are_found() {
