@@ -17,11 +17,11 @@ $itx eval --split test-interact --scenes 120 --frames-per-scene 10 \
     --json docs/eval/test_interact.json --markdown docs/eval/test_interact.md
 $itx eval --split test --scenes 2 --frames-per-scene 4 --json docs/eval_test_small.json
 if [ "${1:-}" = "--ablate" ]; then
-    # Four times the default steps on about the base model's training scenes: about 50 min on
-    # two cores (measured on the committed detector: 18 caching, 27 training, 5 scoring); an
+    # Four times the default steps on about the base model's training scenes: about 65 min on
+    # two cores (measured on the committed detector: 18 caching, 42 training, 7 scoring); an
     # interrupted run resumes from the variants' checkpoints. The collision weight was chosen
-    # on val-interact for the committed detector, the learning rate is the earlier stages' peak
-    # (docs/results.md).
+    # on val-interact for the sixth stage's detector, the learning rate is the earlier stages'
+    # peak (docs/results.md).
     $itx ablate --steps 12000 --train-scenes 1000 --collision-weight 256 \
         --learning-rate 0.001 --out ablation \
         --results docs/results.md
