@@ -65,7 +65,7 @@
       # closest to two edges (an L); 0 keeps the network's.
       max_turn_deg: 5.0
       # A detection the classification head calls a car whose returns stand, without a gap,
-      # taller than this [m] (a wall, a hedge) has its score multiplied by
+      # taller than this [m], above min_height_m (a wall, a hedge), has its score multiplied by
       # too_tall_score_factor, 0..1 (1 keeps it), unless the head gives it at least
       # tall_class_probability, 0..1, of a van, truck or bus.
       car_top_m: 2.0

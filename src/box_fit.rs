@@ -86,7 +86,6 @@ impl BoxFitConfig {
             self.margin_m,
             self.max_shift_m,
             self.max_turn_deg,
-            self.car_top_m,
         ]
         .iter()
         .all(|v| v.is_finite());
@@ -104,6 +103,13 @@ impl BoxFitConfig {
                 "margin_m {} must be in 0..=2, max_shift_m {} in 0..=3 and max_turn_deg {} in \
                  0..=20",
                 self.margin_m, self.max_shift_m, self.max_turn_deg
+            )));
+        }
+        // At or below `min_height_m` every car-like box with returns would read too tall.
+        if !(self.car_top_m.is_finite() && self.car_top_m > self.min_height_m) {
+            return Err(InvalidBoxFit(format!(
+                "car_top_m {} must be finite and above min_height_m {}",
+                self.car_top_m, self.min_height_m
             )));
         }
         if !(0.0..=1.0).contains(&self.tall_class_probability)
@@ -625,10 +631,22 @@ mod tests {
                 car_top_m: f32::INFINITY,
                 ..ok.clone()
             },
+            BoxFitConfig {
+                car_top_m: 0.2,
+                ..ok.clone()
+            },
         ] {
             let error = bad.validate().unwrap_err().to_string();
             assert!(error.starts_with("box_fit: "), "{error}");
         }
+        let error = BoxFitConfig {
+            car_top_m: f32::NAN,
+            ..ok.clone()
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(error.contains("car_top_m NaN"), "{error}");
     }
 
     /// A box at x ∈ [10, 14] m, y ∈ [−2.8, −1] m over the returns of a face along its left
